@@ -1,0 +1,325 @@
+"""Every physical and numerical parameter of the model, in one typed place.
+
+Each field carries its SI unit and where its value comes from: ``paper`` (a table or equation of
+Zhang, Li, Minav, Actuators 2020, 9, 123), ``datasheet`` (a typical catalogue value for a component of
+that size) or ``assumption`` (a stated modelling choice). ``describe()`` prints them all.
+
+Pressures are absolute (Pa). Angles are in radians, speeds in rad/s, volumes in m³.
+
+Override any value per environment instance::
+
+    gym.make("DPC-v0", params={"oil.air_fraction": 0.01, "pump.volumetric_efficiency": 0.9})
+
+or pass a full :class:`ModelParams` built with :func:`make_params`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+P_ATM = 101_325.0  # Pa, standard atmosphere (reference for gauge values below)
+BAR = 1.0e5  # Pa
+
+
+def _p(value: float, unit: str, source: str, *, low: float | None = None, high: float | None = None,
+       low_open: bool = False, high_open: bool = False):
+    """A documented parameter field: default value, SI unit, source, and its admissible range."""
+    return field(default=value, metadata={"unit": unit, "source": source, "low": low, "high": high,
+                                          "low_open": low_open, "high_open": high_open})
+
+
+class ParameterError(ValueError):
+    """A parameter value that is physically impossible or unknown."""
+
+
+@dataclass(frozen=True)
+class OilParams:
+    density: float = _p(860.0, "kg/m³", "datasheet: ISO VG 46 mineral oil at 40 °C", low=0.0, low_open=True)
+    bulk_modulus: float = _p(1.5e9, "Pa", "datasheet: mineral oil, pure liquid, 1.4-1.8 GPa",
+                             low=0.0, low_open=True)
+    air_fraction: float = _p(0.005, "-", "assumption: 0.5 % undissolved air by volume at reference_pressure "
+                             "(Eq. 20, X0)", low=0.0, high=1.0, high_open=True)
+    reference_pressure: float = _p(P_ATM, "Pa", "assumption: air fraction is given at atmospheric pressure "
+                                   "(Eq. 20, p0)", low=0.0, low_open=True)
+    polytropic_index: float = _p(1.4, "-", "assumption: adiabatic air bubbles (Eq. 20, N)", low=1.0)
+    cavitation_pressure: float = _p(2.0e3, "Pa", "assumption: floor of absolute pressure, vapour pressure "
+                                    "of mineral oil is of this order", low=0.0, low_open=True)
+
+
+@dataclass(frozen=True)
+class PumpParams:
+    """Fixed-displacement external gear pump/motors (Rexroth four-quadrant units of Table 1)."""
+    displacement_spc: float = _p(11.3e-6, "m³/rev", "paper Table 1 (SPC pump)", low=0.0, low_open=True)
+    displacement_dpc_a: float = _p(11.3e-6, "m³/rev", "paper Table 1 (DPC pump A, cap side)",
+                                   low=0.0, low_open=True)
+    displacement_dpc_b: float = _p(7.1e-6, "m³/rev", "paper Table 1 (DPC pump B, rod side)",
+                                   low=0.0, low_open=True)
+    volumetric_efficiency: float = _p(0.95, "-", "paper Sec. 2.1 assumption ηv = 0.95, reached at the "
+                                      "rated point below; sets the Hagen-Poiseuille coefficient (Eq. 22)",
+                                      low=0.0, high=1.0, low_open=True)
+    rated_speed: float = _p(1000.0 * 2 * math.pi / 60, "rad/s", "assumption: rated point 1000 rpm",
+                            low=0.0, low_open=True)
+    rated_pressure: float = _p(100.0 * BAR, "Pa", "assumption: rated point 100 bar pressure difference",
+                               low=0.0, low_open=True)
+    friction_torque_0: float = _p(0.3, "N·m per 11.3 cm³/rev", "datasheet: no-load torque of an 11 cm³ gear "
+                                  "unit (Eq. 23, T0), scaled with displacement", low=0.0)
+    friction_torque_gain: float = _p(1.5e-7, "N·m/Pa per 11.3 cm³/rev", "datasheet: hydro-mechanical "
+                                     "efficiency ≈ 0.9 at 100 bar (Eq. 23, KTP), scaled with displacement",
+                                     low=0.0)
+    reference_displacement: float = _p(11.3e-6, "m³/rev", "the displacement the friction values are given for",
+                                       low=0.0, low_open=True)
+
+
+@dataclass(frozen=True)
+class CylinderParams:
+    bore: float = _p(0.050, "m", "paper Table 1 (50/30 × 400 mm)", low=0.0, low_open=True)
+    rod: float = _p(0.030, "m", "paper Table 1", low=0.0, low_open=True)
+    stroke: float = _p(0.400, "m", "paper Table 1", low=0.0, low_open=True)
+    dead_volume_a: float = _p(1.5e-4, "m³", "assumption: cylinder end volume plus 1 m of 12.7 mm hose and the "
+                              "pump port (Eq. 24, V0A)", low=0.0, low_open=True)
+    dead_volume_b: float = _p(1.5e-4, "m³", "assumption: as dead_volume_a (Eq. 25, V0B)", low=0.0, low_open=True)
+    piston_rod_mass: float = _p(4.0, "kg", "datasheet: piston and rod of a 50/30 × 400 mm cylinder", low=0.0)
+    end_stop_stiffness: float = _p(1.0e9, "N/m", "assumption: steel end stop, penetration < 0.05 mm at the "
+                                   "relief force", low=0.0, low_open=True)
+    end_stop_damping: float = _p(2.0e5, "N·s/m", "assumption: inelastic end-stop contact", low=0.0)
+
+
+@dataclass(frozen=True)
+class FrictionParams:
+    """LuGre seal friction (Eq. 26); the paper identified but did not publish its parameters."""
+    coulomb: float = _p(200.0, "N", "assumption: typical for a 50 mm bore with standard seals", low=0.0)
+    static: float = _p(300.0, "N", "assumption: breakaway 1.5 × Coulomb", low=0.0)
+    stribeck_velocity: float = _p(0.01, "m/s", "assumption", low=0.0, low_open=True)
+    bristle_stiffness: float = _p(1.0e6, "N/m", "assumption: σ0 of LuGre", low=0.0, low_open=True)
+    bristle_damping: float = _p(2.0e3, "N·s/m", "assumption: σ1 of LuGre", low=0.0)
+    viscous: float = _p(1.0e3, "N·s/m", "assumption: σ2 of LuGre, 100 N at 0.1 m/s", low=0.0)
+    scale: float = _p(1.0, "-", "multiplier on all friction forces (randomised)", low=0.0)
+
+
+@dataclass(frozen=True)
+class ValveParams:
+    """Check valves (Eq. 27-28) and pressure-relief valves."""
+    discharge_coefficient: float = _p(0.7, "-", "datasheet: sharp-edged poppet (Eq. 27, Cq)",
+                                      low=0.0, high=1.0, low_open=True)
+    check_area: float = _p(5.0e-5, "m²", "datasheet: NG10 check valve, 8 mm seat; area at full opening "
+                           "(Eq. 27, Achk)", low=0.0, low_open=True)
+    check_cracking_pressure: float = _p(0.3 * BAR, "Pa", "datasheet: low-cracking suction check valve "
+                                        "(Eq. 28, FS0/AS)", low=0.0)
+    check_full_open_pressure: float = _p(1.5 * BAR, "Pa", "datasheet: pressure difference at full opening "
+                                         "(Eq. 28, sets kS)", low=0.0, low_open=True)
+    pilot_ratio: float = _p(3.0, "-", "datasheet: POCV pilot area / seat area (Eq. 28, Apilot/AS)",
+                            low=0.0, low_open=True)
+    poppet_time_constant: float = _p(1.0e-3, "s", "paper Sec. 3.3.4 (1 ms)", low=0.0, low_open=True)
+    laminar_transition_pressure: float = _p(0.05 * BAR, "Pa", "assumption: below it the orifice flow of Eq. 27 "
+                                            "turns laminar (keeps the model Lipschitz at Δp = 0)",
+                                            low=0.0, low_open=True)
+    relief_cracking_pressure: float = _p(230.0 * BAR + P_ATM, "Pa", "assumption: 230 bar gauge, usual for a "
+                                         "micro-excavator arm circuit (not in the paper)", low=0.0, low_open=True)
+    relief_override: float = _p(10.0 * BAR, "Pa", "datasheet: pressure rise from cracking to full opening",
+                                low=0.0, low_open=True)
+    relief_area: float = _p(1.0e-5, "m²", "assumption: passes twice the largest pump flow at cracking",
+                            low=0.0, low_open=True)
+
+
+@dataclass(frozen=True)
+class AccumulatorParams:
+    """Low-pressure diaphragm accumulator (Eq. 29)."""
+    volume: float = _p(0.7e-3, "m³", "paper Table 1 (0.7 L)", low=0.0, low_open=True)
+    precharge_pressure: float = _p(5.0 * BAR + P_ATM, "Pa", "assumption: 5 bar gauge nitrogen pre-charge",
+                                   low=0.0, low_open=True)
+    polytropic_index: float = _p(1.4, "-", "paper Sec. 3.3.5 (adiabatic)", low=1.0)
+    max_compression_ratio: float = _p(8.0, "-", "datasheet: diaphragm hard stop at V0/8", low=1.0, low_open=True)
+    oil_volume_at_retracted: float = _p(0.35e-3, "m³", "assumption: oil charge in the accumulator with the "
+                                        "cylinder fully retracted (half full)", low=0.0)
+    port_volume: float = _p(5.0e-5, "m³", "assumption: hose and manifold volume at the accumulator port",
+                            low=0.0, low_open=True)
+
+
+@dataclass(frozen=True)
+class ServoParams:
+    """PMSM speed loop (Eq. 19) and its drive (Eq. 32)."""
+    bandwidth: float = _p(120.0 * math.pi, "rad/s", "paper Sec. 3.1 (ωv = 120π)", low=0.0, low_open=True)
+    damping: float = _p(0.7, "-", "paper Sec. 3.1 (ζv = 0.7)", low=0.0, low_open=True)
+    drive_efficiency: float = _p(0.95, "-", "paper Sec. 2.2 (constant 95 %, both directions)",
+                                 low=0.0, high=1.0, low_open=True)
+
+
+@dataclass(frozen=True)
+class ExcavatorParams:
+    """Front attachment of a 1.5-2 t micro-excavator. Masses from the paper, geometry assumed.
+
+    Coordinates in metres in the machine plane, origin at the boom foot pivot, x forward, y up.
+    Boom and bucket are held by their locked cylinders; the arm rotates about the boom tip.
+    """
+    boom_mass: float = _p(80.0, "kg", "paper Table 2", low=0.0, low_open=True)
+    arm_mass: float = _p(39.0, "kg", "paper Table 2", low=0.0, low_open=True)
+    bucket_mass: float = _p(49.0, "kg", "paper Table 2", low=0.0, low_open=True)
+    boom_length: float = _p(1.80, "m", "assumption: typical 1.5-2 t machine", low=0.0, low_open=True)
+    arm_length: float = _p(0.95, "m", "assumption: typical 1.5-2 t machine", low=0.0, low_open=True)
+    bucket_length: float = _p(0.45, "m", "assumption: pivot to tooth tip", low=0.0, low_open=True)
+    boom_angle: float = _p(math.radians(30.0), "rad", "assumption: boom raised 30° above horizontal "
+                           "(randomised)", low=math.radians(-30), high=math.radians(75))
+    bucket_angle: float = _p(math.radians(-60.0), "rad", "assumption: bucket angle relative to the arm "
+                             "(randomised)", low=math.radians(-150), high=math.radians(30))
+    arm_cylinder_base_offset: tuple = field(default=(0.95, 0.20), metadata={
+        "unit": "m", "source": "assumption: barrel pin on the boom, (along, normal) in the boom frame from "
+        "the boom foot", "low": None, "high": None, "low_open": False, "high_open": False})
+    arm_lever: tuple = field(default=(-0.27, 0.08), metadata={
+        "unit": "m", "source": "assumption: rod-eye pin on the arm's rear lever, (along, normal) in the arm "
+        "frame from the boom-arm pivot", "low": None, "high": None, "low_open": False, "high_open": False})
+    arm_cylinder_retracted_length: float = _p(0.72, "m", "assumption: pin-to-pin length at x = 0",
+                                              low=0.0, low_open=True)
+    payload_mass: float = _p(0.0, "kg", "the paper's profile is run without payload; randomised", low=0.0)
+
+
+@dataclass(frozen=True)
+class BenchParams:
+    """Horizontal test bench (paper Sec. 3.5 uses a 40 kg mass)."""
+    mass: float = _p(40.0, "kg", "paper Sec. 3.5 (40 kg)", low=0.0, low_open=True)
+
+
+@dataclass(frozen=True)
+class NumericsParams:
+    integration_step: float = _p(2.5e-4, "s", "assumption: ROS2 step; the convergence test halves it",
+                                 low=1e-7, high=1e-2)
+    mechanism_step: float = _p(1.0e-3, "s", "assumption: pymunk step and hydraulics-mechanism coupling "
+                               "interval; the convergence test halves it", low=1e-6, high=0.05)
+
+
+SECTIONS = {
+    "oil": OilParams, "pump": PumpParams, "cylinder": CylinderParams, "friction": FrictionParams,
+    "valve": ValveParams, "accumulator": AccumulatorParams, "servo": ServoParams,
+    "excavator": ExcavatorParams, "bench": BenchParams, "numerics": NumericsParams,
+}
+
+
+@dataclass(frozen=True)
+class ModelParams:
+    """All sections together. Build with :func:`make_params`; fields are validated on construction."""
+    oil: OilParams = field(default_factory=OilParams)
+    pump: PumpParams = field(default_factory=PumpParams)
+    cylinder: CylinderParams = field(default_factory=CylinderParams)
+    friction: FrictionParams = field(default_factory=FrictionParams)
+    valve: ValveParams = field(default_factory=ValveParams)
+    accumulator: AccumulatorParams = field(default_factory=AccumulatorParams)
+    servo: ServoParams = field(default_factory=ServoParams)
+    excavator: ExcavatorParams = field(default_factory=ExcavatorParams)
+    bench: BenchParams = field(default_factory=BenchParams)
+    numerics: NumericsParams = field(default_factory=NumericsParams)
+
+    def __post_init__(self):
+        for name in SECTIONS:
+            _validate_section(name, getattr(self, name))
+        c = self.cylinder
+        if not c.rod < c.bore:
+            raise ParameterError(f"cylinder.rod = {c.rod} m must be thinner than cylinder.bore = {c.bore} m")
+        f = self.friction
+        if f.static < f.coulomb:
+            raise ParameterError(f"friction.static = {f.static} N must be >= friction.coulomb = {f.coulomb} N")
+        v = self.valve
+        if v.check_full_open_pressure <= v.check_cracking_pressure:
+            raise ParameterError(f"valve.check_full_open_pressure = {v.check_full_open_pressure} Pa must exceed "
+                                 f"valve.check_cracking_pressure = {v.check_cracking_pressure} Pa")
+        a = self.accumulator
+        if a.oil_volume_at_retracted >= a.volume * (1 - 1 / a.max_compression_ratio):
+            raise ParameterError(f"accumulator.oil_volume_at_retracted = {a.oil_volume_at_retracted} m³ leaves "
+                                 f"less gas than the diaphragm stop allows (volume = {a.volume} m³)")
+        if self.numerics.integration_step > self.numerics.mechanism_step:
+            raise ParameterError(f"numerics.integration_step = {self.numerics.integration_step} s must not "
+                                 f"exceed numerics.mechanism_step = {self.numerics.mechanism_step} s")
+
+    # --- derived quantities (SI) -------------------------------------------------------------
+    @property
+    def area_a(self) -> float:
+        """Cap-side piston area AA, m²."""
+        return math.pi / 4 * self.cylinder.bore ** 2
+
+    @property
+    def area_b(self) -> float:
+        """Rod-side annulus area AB, m²."""
+        return math.pi / 4 * (self.cylinder.bore ** 2 - self.cylinder.rod ** 2)
+
+    def leakage_coefficient(self, displacement_per_rev: float) -> float:
+        """Hagen-Poiseuille coefficient KHP (Eq. 22), m³/(s·Pa), giving `volumetric_efficiency` at rated point."""
+        p = self.pump
+        q_theory = p.rated_speed * displacement_per_rev / (2 * math.pi)
+        return (1.0 - p.volumetric_efficiency) * q_theory / p.rated_pressure
+
+    def replace(self, overrides: Mapping[str, Any]) -> "ModelParams":
+        """A copy with dotted-name overrides, e.g. ``{"oil.air_fraction": 0.01}``."""
+        return make_params(overrides, base=self)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {f"{s}.{f.name}": getattr(getattr(self, s), f.name)
+                for s in SECTIONS for f in dataclasses.fields(SECTIONS[s])}
+
+
+def _validate_section(name: str, section: Any) -> None:
+    for f in dataclasses.fields(section):
+        value = getattr(section, f.name)
+        md = f.metadata
+        if isinstance(value, tuple):
+            if not all(isinstance(x, (int, float)) and math.isfinite(x) for x in value):
+                raise ParameterError(f"{name}.{f.name} = {value!r} must be a tuple of finite numbers")
+            continue
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ParameterError(f"{name}.{f.name} = {value!r} is not a number")
+        if not math.isfinite(value):
+            raise ParameterError(f"{name}.{f.name} = {value!r} is not finite")
+        lo, hi = md.get("low"), md.get("high")
+        if lo is not None and (value < lo or (md.get("low_open") and value == lo)):
+            rel = ">" if md.get("low_open") else ">="
+            raise ParameterError(f"{name}.{f.name} = {value!r} {md['unit']} must be {rel} {lo}")
+        if hi is not None and (value > hi or (md.get("high_open") and value == hi)):
+            rel = "<" if md.get("high_open") else "<="
+            raise ParameterError(f"{name}.{f.name} = {value!r} {md['unit']} must be {rel} {hi}")
+
+
+def make_params(overrides: Mapping[str, Any] | "ModelParams" | None = None, *,
+                base: ModelParams | None = None) -> ModelParams:
+    """Build validated parameters from dotted-name overrides (``"section.field": value``).
+
+    Also accepts nested dicts (``{"oil": {"air_fraction": 0.01}}``) or a ModelParams (returned as is).
+    Unknown names raise :class:`ParameterError` naming them.
+    """
+    if isinstance(overrides, ModelParams):
+        return overrides
+    base = base or ModelParams()
+    if overrides is None:
+        return base
+    if not isinstance(overrides, Mapping):
+        raise ParameterError(f"params must be a mapping of 'section.field' to values, got {overrides!r}")
+    flat: dict[str, Any] = {}
+    for key, value in overrides.items():
+        if key in SECTIONS and isinstance(value, Mapping):
+            for k2, v2 in value.items():
+                flat[f"{key}.{k2}"] = v2
+        else:
+            flat[key] = value
+    per_section: dict[str, dict[str, Any]] = {}
+    for key, value in flat.items():
+        section, _, fname = str(key).partition(".")
+        if section not in SECTIONS:
+            raise ParameterError(f"unknown parameter {key!r}: sections are {sorted(SECTIONS)}")
+        names = {f.name for f in dataclasses.fields(SECTIONS[section])}
+        if fname not in names:
+            raise ParameterError(f"unknown parameter {key!r}: {section} has {sorted(names)}")
+        if isinstance(value, list):
+            value = tuple(value)
+        per_section.setdefault(section, {})[fname] = value
+    sections = {s: dataclasses.replace(getattr(base, s), **per_section.get(s, {})) for s in SECTIONS}
+    return ModelParams(**sections)
+
+
+def describe(params: ModelParams | None = None) -> str:
+    """A plain-text table of every parameter: name, value, unit, source."""
+    params = params or ModelParams()
+    lines = []
+    for s, cls in SECTIONS.items():
+        for f in dataclasses.fields(cls):
+            lines.append(f"{s}.{f.name:32s} {getattr(getattr(params, s), f.name)!s:>14}  "
+                         f"{f.metadata['unit']:22s} {f.metadata['source']}")
+    return "\n".join(lines)
