@@ -1,0 +1,77 @@
+"""Speed feedforward gains of Table 3 and the SPC quadrant detector (paper Sec. 3.4, Fig. 7a).
+
+Gains are in rpm per (m/s): motor speed n [rpm] = gain · v [m/s], from n·V/60 = A·v with the
+displacement V in m³/rev and the control-chamber area A in m² (leakage and compressibility neglected,
+as in the paper).
+
+Quadrants follow the environment contract (paper Fig. 2), with F = pA·AA − pB·AB the hydraulic force
+(N, positive pushes the rod out): Q1 v>0 & F<0, Q2 v>0 & F>0, Q3 v<0 & F>0, Q4 v<0 & F<0, 0 at
+standstill. In Q1 and Q4 (F < 0) the rod chamber B is the control chamber, in Q2 and Q3 (F > 0)
+the cap chamber A: the feedforward group therefore follows the sign of F.
+"""
+
+from __future__ import annotations
+
+SECONDS_PER_MINUTE = 60.0
+
+
+def feedforward_gains(params, circuit: str) -> dict[str, float]:
+    """Table 3: ``q23`` (Q2, Q3) and ``q14`` (Q1, Q4) gains in rpm/(m/s), and their ratio."""
+    aa, ab = params.area_a, params.area_b
+    if circuit == "SPC":
+        v = params.pump.displacement_spc
+        q23, q14 = SECONDS_PER_MINUTE * aa / v, SECONDS_PER_MINUTE * ab / v
+    elif circuit == "DPC":
+        q23 = SECONDS_PER_MINUTE * aa / params.pump.displacement_dpc_a
+        q14 = SECONDS_PER_MINUTE * ab / params.pump.displacement_dpc_b
+    else:
+        raise ValueError(f"unknown circuit {circuit!r}: expected 'SPC' or 'DPC'")
+    return {"q23": q23, "q14": q14, "ratio": q23 / q14}
+
+
+QUADRANT_OF_SIGNS = {(1, -1): 1, (1, 1): 2, (-1, 1): 3, (-1, -1): 4}
+
+
+class QuadrantDetector:
+    """Quadrant from measurable signals: a velocity estimate (the TD velocity vTD, m/s) and the
+    hydraulic force from the chamber pressures, each with a deadband / hysteresis.
+
+    ``v_deadband`` (m/s): |v| below it reads as standstill (quadrant 0).
+    ``force_hysteresis`` (N): the force sign flips only when F crosses ±force_hysteresis.
+    """
+
+    def __init__(self, v_deadband: float, force_hysteresis: float, area_a: float, area_b: float):
+        if v_deadband < 0 or force_hysteresis < 0:
+            raise ValueError("deadband and hysteresis must be >= 0")
+        self.v_deadband, self.force_hysteresis = float(v_deadband), float(force_hysteresis)
+        self.area_a, self.area_b = float(area_a), float(area_b)
+        self.reset()
+
+    def reset(self, force_sign: int = 1) -> None:
+        self.force_sign = force_sign
+        self.velocity_sign = 0
+        self.quadrant = 0
+
+    def force(self, p_a: float, p_b: float) -> float:
+        """Hydraulic force pA·AA − pB·AB (N), Eq. 26 without friction."""
+        return p_a * self.area_a - p_b * self.area_b
+
+    def update(self, v_est: float, p_a: float, p_b: float) -> int:
+        f = self.force(p_a, p_b)
+        if f > self.force_hysteresis:
+            self.force_sign = 1
+        elif f < -self.force_hysteresis:
+            self.force_sign = -1
+        if v_est > self.v_deadband:
+            self.velocity_sign = 1
+        elif v_est < -self.v_deadband:
+            self.velocity_sign = -1
+        else:
+            self.velocity_sign = 0
+        self.quadrant = QUADRANT_OF_SIGNS.get((self.velocity_sign, self.force_sign), 0)
+        return self.quadrant
+
+    @property
+    def group(self) -> str:
+        """Gain group: ``"q14"`` when the rod chamber B controls (F < 0), else ``"q23"``."""
+        return "q14" if self.force_sign < 0 else "q23"

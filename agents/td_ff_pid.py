@@ -1,0 +1,110 @@
+"""The paper's position controller (Sec. 3.4, Fig. 7): TD + speed feedforward + PID.
+
+Signal flow per control step (dt = env.unwrapped.dt):
+  1. TD shapes the reference x_ref into (xTD, vTD)                         [agents.td]
+  2. quadrant detector from sign(vTD) and sign(pA·AA − pB·AB)               [agents.feedforward]
+  3. u_FF = gain · vTD (rpm), gain from Table 3 (SPC: switched by quadrant)
+  4. u_PID = PID(xTD − x) (rpm), gains per quadrant group, bumpless switching [agents.pid]
+  5. action = clip(u_FF + u_PID, ±n_max) / n_max
+
+Only measured signals are read from ``info``: ``x`` (position sensor), ``x_ref`` (the reference),
+``p_A``, ``p_B`` (pressure sensors) and ``motor_speed`` (drive encoder, logged for diagnostics).
+The true velocity and the environment's quadrant label are never read.
+
+The same class, with parts switched off, gives the floor entries ``pid`` (no TD, no feedforward:
+PID on x_ref − x) and ``ff`` (TD + feedforward, no feedback).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .feedforward import QuadrantDetector, feedforward_gains
+from .pid import PID
+from .td import TrackingDifferentiator
+
+RPM_PER_RAD_S = 60.0 / (2.0 * np.pi)
+
+
+class TdFfPidAgent:
+    """Controller configured by one circuit's entry of a ``baselines/*.json`` file (see baselines/README.md)."""
+
+    def __init__(self, config: dict, env, name: str = "td-ff-pid"):
+        u = env.unwrapped
+        self.name = name
+        self.circuit = u.circuit
+        self.dt = float(u.dt)
+        self.n_max = float(u.max_motor_speed_rpm)
+        p = u.params
+        self.cfg = config
+        self.use_td = bool(config.get("use_td", True))
+        self.use_ff = bool(config.get("use_ff", True))
+        self.use_pid = bool(config.get("use_pid", True))
+        gains = feedforward_gains(p, self.circuit)
+        if self.circuit == "SPC":
+            self.ff_gain = {"q23": gains["q23"], "q14": gains["q14"]}
+        else:  # DPC: one gain for all quadrants (Table 3, ratio ≈ 1)
+            self.ff_gain = {"q23": gains["q23"], "q14": gains["q23"]}
+        td = config.get("td", {})
+        self.td = TrackingDifferentiator(r=td.get("r", 1.0), h=self.dt,
+                                         h0=self.dt * td.get("h0_factor", 1.0)) if self.use_td else None
+        det = config.get("detector", {})
+        self.detector = QuadrantDetector(det.get("v_deadband", 0.002), det.get("force_hysteresis", 200.0),
+                                         p.area_a, p.area_b)
+        pid = config.get("pid", {})
+        self.pid_gains = {g: pid.get(g, pid.get("q23", {"kp": 0.0, "ki": 0.0, "kd": 0.0})) for g in ("q14", "q23")}
+        if self.circuit == "DPC" or not config.get("switch_pid", True):
+            self.pid_gains["q14"] = self.pid_gains["q23"]
+        self.pid = PID(self.dt, self.n_max, config.get("derivative_tau", 0.01),
+                       config.get("integral_limit_rpm", self.n_max), **self.pid_gains["q23"])
+        self.reset()
+
+    def reset(self) -> None:
+        self.started = False
+        self.pid.reset()
+        self.detector.reset()
+        self.group = "q23"
+        self.pid.set_gains(**self.pid_gains["q23"], bumpless=False)
+        self.last: dict[str, float] = {}
+
+    def act(self, obs, info) -> np.ndarray:
+        x, x_ref = float(info["x"]), float(info["x_ref"])
+        if not self.started:
+            if self.td is not None:
+                self.td.reset(x, 0.0)  # start the transient at the measured position
+            self.x_ref_prev = x_ref
+            self.started = True
+        if self.td is not None:
+            x_td, v_td = self.td.step(x_ref)
+        else:
+            x_td, v_td = x_ref, (x_ref - self.x_ref_prev) / self.dt
+        self.x_ref_prev = x_ref
+        q = self.detector.update(v_td, float(info["p_A"]), float(info["p_B"]))
+        group = self.detector.group
+        if group != self.group:
+            self.pid.set_gains(**self.pid_gains[group], bumpless=True)
+            self.group = group
+        u_ff = self.ff_gain[group] * v_td if self.use_ff else 0.0
+        if self.use_pid:
+            u, u_pid = self.pid.step(x_td - x, u_ff)
+        else:
+            u_pid = 0.0
+            u = float(np.clip(u_ff, -self.n_max, self.n_max))
+        self.last = {"x_td": x_td, "v_td": v_td, "quadrant": q, "u_ff": u_ff, "u_pid": u_pid, "u": u,
+                     "motor_speed_rpm": float(info.get("motor_speed", 0.0)) * RPM_PER_RAD_S}
+        return np.array([u / self.n_max], dtype=np.float32)
+
+
+class ZeroAgent:
+    """Always commands zero motor speed (floor entry)."""
+
+    name = "zero"
+
+    def __init__(self, config=None, env=None, name: str = "zero"):
+        self.name = name
+
+    def reset(self) -> None:
+        pass
+
+    def act(self, obs, info) -> np.ndarray:
+        return np.zeros(1, dtype=np.float32)

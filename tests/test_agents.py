@@ -1,0 +1,201 @@
+"""Behaviour of the controllers in agents/: TD, PID, feedforward gains, quadrant detector, and the
+paper controller on the environments."""
+
+import math
+import sys
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+import agents  # noqa: E402
+from agents import PID, QuadrantDetector, TrackingDifferentiator, feedforward_gains  # noqa: E402
+from pumpcyl_gym.params import ModelParams  # noqa: E402
+
+DT = 0.005
+
+
+# ---------------------------------------------------------------- tracking differentiator
+@pytest.mark.parametrize("r,h0_factor,target", [(2.0, 2.0, 0.2), (2.0, 4.0, 0.2), (10.0, 2.0, -0.05),
+                                                (0.5, 3.0, 0.38), (50.0, 1.5, 0.1)])
+def test_td_step_reaches_target_without_overshoot(r, h0_factor, target):
+    td = TrackingDifferentiator(r=r, h=DT, h0=h0_factor * DT)
+    t_opt = 2.0 * math.sqrt(abs(target) / r)  # bang-bang time for a rest-to-rest move
+    n = int((t_opt + 0.5) / DT)
+    xs = np.array([td.step(target)[0] for _ in range(n)])
+    vs_sign = np.sign(target)
+    overshoot = np.max(vs_sign * (xs - target))
+    assert overshoot <= 1e-6 * abs(target) + 1e-12, f"overshoot {overshoot} m"
+    assert abs(xs[-1] - target) < 1e-4 * abs(target)
+    # it is not slower than the acceleration limit allows by more than a margin set by the filter
+    k = np.argmax(np.abs(xs - target) < 0.01 * abs(target))
+    assert k * DT < t_opt + 10 * h0_factor * DT + 0.02
+
+
+def test_td_time_optimal_setting_overshoot_below_one_sample_of_acceleration():
+    """With h0 = h (the time-optimal discrete law) the overshoot is of order r·h² only."""
+    for r in (0.5, 2.0, 10.0, 50.0):
+        td = TrackingDifferentiator(r=r, h=DT, h0=DT)
+        xs = np.array([td.step(0.2)[0] for _ in range(2000)])
+        assert xs.max() - 0.2 < r * DT ** 2
+
+
+def test_td_acceleration_bounded_by_speed_factor():
+    r = 3.0
+    td = TrackingDifferentiator(r=r, h=DT, h0=2 * DT)
+    ref = np.concatenate([np.zeros(100), np.linspace(0, 0.3, 600), np.full(400, 0.3)])
+    v = np.array([td.step(x)[1] for x in ref])
+    acc = np.diff(v) / DT
+    assert np.max(np.abs(acc)) <= r * (1 + 1e-9)
+    assert abs(td.x1 - 0.3) < 1e-4
+
+
+def test_td_rejects_bad_factors():
+    with pytest.raises(ValueError):
+        TrackingDifferentiator(r=0.0, h=DT)
+    with pytest.raises(ValueError):
+        TrackingDifferentiator(r=1.0, h=DT, h0=DT / 2)
+
+
+# ---------------------------------------------------------------- feedforward (Table 3)
+def test_feedforward_gains_equal_table3_formulas():
+    p = ModelParams()
+    aa, ab = math.pi / 4 * 0.05 ** 2, math.pi / 4 * (0.05 ** 2 - 0.03 ** 2)  # Table 1, 50/30 mm
+    spc = feedforward_gains(p, "SPC")
+    assert spc["q23"] == pytest.approx(60 * aa / 11.3e-6, rel=1e-12)
+    assert spc["q14"] == pytest.approx(60 * ab / 11.3e-6, rel=1e-12)
+    assert spc["ratio"] == pytest.approx(aa / ab, rel=1e-12)  # 1.5625
+    dpc = feedforward_gains(p, "DPC")
+    assert dpc["q23"] == pytest.approx(60 * aa / 11.3e-6, rel=1e-12)
+    assert dpc["q14"] == pytest.approx(60 * ab / 7.1e-6, rel=1e-12)
+    assert dpc["ratio"] == pytest.approx(1.0, abs=0.02)
+    with pytest.raises(ValueError):
+        feedforward_gains(p, "XPC")
+
+
+def test_feedforward_gains_follow_parameters():
+    p = ModelParams().replace({"pump.displacement_spc": 2 * 11.3e-6})
+    assert feedforward_gains(p, "SPC")["q23"] == pytest.approx(feedforward_gains(ModelParams(), "SPC")["q23"] / 2)
+
+
+# ---------------------------------------------------------------- quadrant detector (synthetic)
+def _det(hyst=200.0, vdb=0.002):
+    p = ModelParams()
+    return QuadrantDetector(vdb, hyst, p.area_a, p.area_b), p
+
+
+@pytest.mark.parametrize("v,force,q", [(0.1, -5000.0, 1), (0.1, 5000.0, 2), (-0.1, 5000.0, 3),
+                                       (-0.1, -5000.0, 4), (0.0005, 5000.0, 0)])
+def test_quadrant_detector_matches_fig2(v, force, q):
+    det, p = _det()
+    p_b = 5.0e5
+    p_a = (force + p_b * p.area_b) / p.area_a
+    assert det.update(v, p_a, p_b) == q
+    assert det.group == ("q14" if force < 0 else "q23")
+
+
+def test_quadrant_detector_hysteresis():
+    det, p = _det(hyst=500.0)
+    p_b = 5.0e5
+    pa_of = lambda f: (f + p_b * p.area_b) / p.area_a  # noqa: E731
+    assert det.update(0.1, pa_of(-2000.0), p_b) == 1
+    # force noise inside the band does not flip the quadrant ...
+    for f in (-300.0, 200.0, 450.0, -100.0, 400.0):
+        assert det.update(0.1, pa_of(f), p_b) == 1
+    # ... a crossing of the band does
+    assert det.update(0.1, pa_of(600.0), p_b) == 2
+    assert det.update(0.1, pa_of(-400.0), p_b) == 2
+    assert det.update(-0.1, pa_of(-400.0), p_b) == 3
+
+
+# ---------------------------------------------------------------- PID
+def _integrator_plant(pid, gain_m_per_rev, n, x_ref, u_ff=0.0, x0=0.0):
+    """x' = gain · n/60 with n the saturated PID command (rpm)."""
+    x, xs = x0, []
+    for _ in range(n):
+        u, _ = pid.step(x_ref - x, u_ff)
+        x += gain_m_per_rev * u / 60.0 * DT
+        xs.append(x)
+    return np.array(xs)
+
+
+def test_pid_closes_loop_on_integrator_without_steady_error():
+    pid = PID(DT, u_max=3000.0, derivative_tau=0.01, integral_limit=3000.0, kp=1e5, ki=2e5, kd=0.0)
+    g = 11.3e-6 / 1.963e-3  # m per motor revolution (SPC, cap side)
+    xs = _integrator_plant(pid, g, 2000, 0.1)
+    assert abs(xs[-1] - 0.1) < 1e-5
+
+
+def test_pid_output_saturation_and_anti_windup():
+    pid = PID(DT, u_max=1000.0, derivative_tau=0.0, integral_limit=1e9, kp=1e4, ki=1e5, kd=0.0)
+    for _ in range(400):  # a blocked actuator: error stays, output saturated
+        u, _ = pid.step(0.2)
+        assert abs(u) <= 1000.0
+    # with anti-windup the integral stays near the value that first saturated the output
+    assert pid.integral < 1000.0
+    # after the error reverses, the output leaves saturation at once (no wind-down delay)
+    u, _ = pid.step(-0.01)
+    assert u < 1000.0
+
+
+def test_pid_bumpless_gain_switch():
+    pid = PID(DT, u_max=3000.0, derivative_tau=0.01, integral_limit=3000.0, kp=2e4, ki=1e4, kd=100.0)
+    for k in range(50):
+        pid.step(0.01 + 1e-4 * k)
+    before = pid.output()
+    pid.set_gains(6e4, 3e4, 300.0, bumpless=True)
+    assert pid.output() == pytest.approx(before, rel=1e-12)
+    pid2 = PID(DT, u_max=3000.0, derivative_tau=0.01, integral_limit=3000.0, kp=2e4, ki=1e4, kd=100.0)
+    for k in range(50):
+        pid2.step(0.01 + 1e-4 * k)
+    pid2.set_gains(6e4, 3e4, 300.0, bumpless=False)
+    assert abs(pid2.output() - before) > 100.0  # without bumpless transfer the output jumps
+
+
+# ---------------------------------------------------------------- factory
+def _fake_env(circuit="SPC"):
+    """Only the attributes make_agent reads (no dynamics)."""
+    return SimpleNamespace(unwrapped=SimpleNamespace(circuit=circuit, dt=DT, max_motor_speed_rpm=3000.0,
+                                                     params=ModelParams()))
+
+
+def test_make_agent_known_and_unknown_specs(tmp_path):
+    names = agents.baseline_specs()
+    assert {"td-ff-pid", "pid", "ff", "zero"} <= set(names)
+    for name in names:
+        for circuit in ("SPC", "DPC"):
+            a = agents.make_agent(name, _fake_env(circuit))
+            a.reset()
+            u = a.act(None, {"x": 0.01, "x_ref": 0.02, "p_A": 5e5, "p_B": 5e5, "motor_speed": 0.0, "t": 0.0})
+            assert u.shape == (1,) and -1.0 <= float(u[0]) <= 1.0
+            if name == "zero":
+                assert float(u[0]) == 0.0
+            elif name in ("td-ff-pid", "pid"):
+                assert float(u[0]) > 0.0  # reference above the position: extend
+    with pytest.raises(ValueError, match="unknown agent"):
+        agents.make_agent("no-such-agent", _fake_env())
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        agents.make_agent(f"ppo:{tmp_path / 'missing.zip'}", _fake_env())
+
+
+def test_agent_reads_no_true_velocity_or_quadrant():
+    class Guard(dict):
+        def __getitem__(self, k):
+            if k in ("v", "quadrant", "v_ref", "hydraulic_force"):
+                raise AssertionError(f"agent read unmeasurable info[{k!r}]")
+            return super().__getitem__(k)
+
+        def get(self, k, d=None):
+            if k in ("v", "quadrant", "v_ref", "hydraulic_force"):
+                raise AssertionError(f"agent read unmeasurable info[{k!r}]")
+            return super().get(k, d)
+
+    for name in ("td-ff-pid", "pid", "ff"):
+        a = agents.make_agent(name, _fake_env())
+        a.reset()
+        for k in range(20):
+            a.act(None, Guard(x=0.01, x_ref=0.01 + 0.001 * k, p_A=5e5, p_B=5e5, motor_speed=0.0, t=k * DT,
+                              v=0.0, quadrant=0))

@@ -1,0 +1,139 @@
+"""Seeds, analytic ratios (Eq. 5-6, 13-18), metric functions on synthetic trajectories, and
+evaluate.py end to end."""
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from pumpcyl_gym.evaluation import analytic, metrics, seeds  # noqa: E402
+from pumpcyl_gym.params import ModelParams  # noqa: E402
+
+
+# ---------------------------------------------------------------- seeds
+def test_seed_ranges_pairwise_disjoint():
+    names = list(seeds.ALL_RANGES)
+    for i, a in enumerate(names):
+        for b in names[i + 1:]:
+            assert not set(seeds.ALL_RANGES[a]) & set(seeds.ALL_RANGES[b]), (a, b)
+    assert seeds.overlapping_ranges() == []
+    assert len(seeds.EVALUATION_SEEDS) == 20
+
+
+# ---------------------------------------------------------------- analytic ratios
+def test_paper_quoted_ratios():
+    r = analytic.paper_assumption_ratios()
+    assert round(100 * r["spc_rv12"], 1) == 73.1
+    assert round(100 * r["spc_rv43"], 1) == 41.0
+    assert round(100 * r["dpc_rv12"], 1) == 16.3
+    assert round(100 * r["dpc_rv43"], 1) == -5.2
+    assert analytic.spc_rv12(1.0, 0.64) == pytest.approx(0.5625)
+
+
+def test_dpc_forms_agree_and_real_pumps():
+    eta, r_cyl, r_pu = 0.9, 0.64, 7.1 / 11.3
+    r_dev = analytic.r_dev_of(r_pu, r_cyl)
+    assert analytic.dpc_rv12(eta, r_dev) == pytest.approx(analytic.dpc_rv12_from_pumps(eta, r_pu, r_cyl))
+    assert analytic.dpc_rv43(eta, r_dev) == pytest.approx(analytic.dpc_rv43_from_pumps(eta, r_pu, r_cyl))
+    real = analytic.real_pump_ratios(ModelParams())
+    assert real["r_dev"] == pytest.approx(-0.018, abs=5e-4)  # NOTES: (7.1/11.3)/0.64 - 1 = -1.8 %
+    # a perfectly sized DPC with lossless pumps has no fluctuation; the SPC keeps 1/r_cyl - 1
+    assert analytic.dpc_rv12(1.0, 0.0) == pytest.approx(0.0)
+    assert analytic.dpc_rv43(1.0, 0.0) == pytest.approx(0.0)
+
+
+def test_fig4_curves_monotone_as_paper_says():
+    c = analytic.fig4_curves()
+    # "the fluctuation ratios increase as eta_v and r_cyl decrease"
+    assert np.all(np.diff(c["a"]["spc_rv12"]) < 0) and np.all(np.diff(c["a"]["spc_rv43"]) < 0)
+    assert np.all(np.diff(c["b"]["spc_rv12"]) < 0)
+    # DPC (r_dev = 5 %) far below the SPC for Q1->Q2 except near a symmetric cylinder, where
+    # the fixed 5 % sizing deviation dominates (the curves cross at r_cyl = 1/(1 + r_dev) ≈ 0.95)
+    a = c["a"]
+    low = a["r_cyl"] < 0.9
+    assert np.all(np.abs(a["dpc_rv12"][low]) < np.abs(a["spc_rv12"][low]))
+    assert np.abs(a["dpc_rv12"][-1]) > np.abs(a["spc_rv12"][-1])
+    # panel (b): at eta_v -> 1 the DPC approaches 5 %, the SPC 56.25 %
+    assert c["b"]["dpc_rv12"][-1] == pytest.approx(0.05) and c["b"]["spc_rv12"][-1] == pytest.approx(0.5625)
+
+
+def test_fig4_png_written(tmp_path):
+    analytic.plot_fig4(tmp_path / "a.png", tmp_path / "b.png")
+    for p in ("a.png", "b.png"):
+        assert (tmp_path / p).stat().st_size > 10_000
+
+
+# ---------------------------------------------------------------- metrics on synthetic arrays
+def _synthetic(dt=0.005, T=10.0):
+    t = np.arange(0.0, T + dt / 2, dt)
+    x_ref = 0.01 + 0.38 * np.clip((t - 1.0) / 3.73, 0, 1)
+    x = x_ref - 0.002 * np.sin(2 * np.pi * t)  # known error: amplitude 2 mm
+    v_ref = np.gradient(x_ref, t)
+    v = np.gradient(x, t)
+    quadrant = np.where(v > 1e-3, np.where(t < 3.0, 1, 2), 0)
+    p_el = np.where(t < 5, 1000.0, -200.0)  # W
+    p_cyl = np.where(t < 5, 800.0, -400.0)
+    e_el_in = np.concatenate(([0], np.cumsum(np.maximum(p_el, 0)[1:] * dt)))
+    e_el_out = np.concatenate(([0], np.cumsum(np.maximum(-p_el, 0)[1:] * dt)))
+    e_c_in = np.concatenate(([0], np.cumsum(np.maximum(p_cyl, 0)[1:] * dt)))
+    e_c_out = np.concatenate(([0], np.cumsum(np.maximum(-p_cyl, 0)[1:] * dt)))
+    return {"t": t, "x": x, "x_ref": x_ref, "v": v, "v_ref": v_ref, "quadrant": quadrant,
+            "power_electric": p_el, "power_cylinder": p_cyl, "energy_electric_in": e_el_in,
+            "energy_electric_out": e_el_out, "energy_cylinder_in": e_c_in, "energy_cylinder_out": e_c_out,
+            "p_A": np.full_like(t, 1e6), "p_B": np.full_like(t, 1e6), "return": -12.5, "steps": t.size - 1}
+
+
+def test_episode_metrics_on_known_signals():
+    tr = _synthetic()
+    m = metrics.episode_metrics(tr)
+    assert m["rms_pos_err_mm"] == pytest.approx(2.0 / math.sqrt(2), rel=1e-2)
+    assert m["max_pos_err_mm"] == pytest.approx(2.0, rel=1e-3)
+    assert m["max_vel_err_mm_s"] == pytest.approx(2 * np.pi * 2.0, rel=2e-2)
+    assert m["energy_electric_in_kJ"] == pytest.approx(5.0, rel=1e-2)
+    assert m["energy_electric_out_kJ"] == pytest.approx(1.0, rel=1e-2)
+    assert m["system_efficiency"] == pytest.approx(4.0 / 5.0, rel=1e-2)
+    assert m["recovery_efficiency"] == pytest.approx(1.0 / 2.0, rel=1e-2)
+    assert m["episode_reward"] == -12.5
+    assert m["n_switches"] == 1
+    assert m["score"] == pytest.approx(sum(w * m[k] for k, w in metrics.SCORE_WEIGHTS.items()))
+
+
+def test_energy_fallback_integrates_power():
+    tr = _synthetic()
+    for k in ("energy_electric_in", "energy_electric_out", "energy_cylinder_in", "energy_cylinder_out"):
+        tr[k] = np.full_like(tr["t"], np.nan)
+    m = metrics.episode_metrics(tr)
+    assert m["energy_electric_in_kJ"] == pytest.approx(5.0, rel=1e-2)
+    assert m["energy_cylinder_out_kJ"] == pytest.approx(2.0, rel=1e-2)
+
+
+def test_phase_table_picks_the_phase_maximum():
+    tr = _synthetic()
+    tr["x"] = tr["x_ref"].copy()
+    k = np.argmin(np.abs(tr["t"] - 5.0))  # a 7 mm spike inside phase III only
+    tr["x"][k] -= 0.007
+    tab = metrics.phase_table(tr)
+    assert tab["III"][1] == pytest.approx(7.0)
+    assert all(tab[p][1] == pytest.approx(0.0, abs=1e-9) for p in ("I", "II", "IV", "V", "VI"))
+
+
+def test_quadrant_switch_detection_ignores_standstill_and_direction_reversal():
+    q = np.array([0, 1, 1, 0, 2, 2, 0, 0, 4, 4, 3, 3, 2, 0])
+    sw = metrics.quadrant_switches(q)
+    # 1->2 (through a zero) and 4->3 count; 2->4 (reversal) and 3->2 (reversal) do not
+    assert list(sw) == [4, 10]
+
+
+def test_aggregate_means_and_worst_cases():
+    a = {"rms_pos_err_mm": 1.0, "max_pos_err_mm": 3.0, "energy_electric_in_kJ": 2.0, "energy_cylinder_in_kJ": 1.0,
+         "energy_electric_out_kJ": 0.5, "energy_cylinder_out_kJ": 1.0}
+    b = {"rms_pos_err_mm": 3.0, "max_pos_err_mm": 9.0, "energy_electric_in_kJ": 4.0, "energy_cylinder_in_kJ": 3.0,
+         "energy_electric_out_kJ": 0.5, "energy_cylinder_out_kJ": 1.0}
+    g = metrics.aggregate([a, b])
+    assert g["rms_pos_err_mm"] == 2.0 and g["max_pos_err_mm"] == 9.0
+    assert g["system_efficiency"] == pytest.approx(4.0 / 6.0)
+    assert g["recovery_efficiency"] == pytest.approx(0.5)
