@@ -185,7 +185,7 @@ class BenchParams:
 class NumericsParams:
     integration_step: float = _p(2.5e-4, "s", "assumption: ROS2 step; the convergence test halves it",
                                  low=1e-7, high=1e-2)
-    mechanism_step: float = _p(1.0e-3, "s", "assumption: pymunk step and hydraulics-mechanism coupling "
+    mechanism_step: float = _p(2.5e-3, "s", "assumption: pymunk step and hydraulics-mechanism coupling "
                                "interval; the convergence test halves it", low=1e-6, high=0.05)
 
 

@@ -36,6 +36,17 @@ PAPER_TABLE4 = {
 SWITCH_WINDOW = 0.25
 """s: half-width of the window around a Q1<->Q2 or Q4<->Q3 switch for the fluctuation metric."""
 
+FAILURE_PENALTY = 500.0
+"""Score added, times the fraction of the episode not completed, when an episode terminates early
+(a physical failure such as cavitation): worse than commanding nothing (score ≈ 250)."""
+
+CORNER_ACCEL = 2.0
+"""m/s²: a reference acceleration above this marks a velocity corner of the reference (the paper
+profile's ramps start and stop with a velocity step that no plant can follow)."""
+CORNER_SETTLE = 0.3
+"""s: samples this long after a reference velocity corner are left out of the *corner-excluded*
+velocity error (``max_vel_err_smooth_mm_s``)."""
+
 SCORE_WEIGHTS = {"rms_pos_err_mm": 1.0, "max_pos_err_mm": 0.1, "energy_electric_in_kJ": 0.5}
 """Leaderboard score of one episode (lower is better): Σ weight · metric. Tracking dominates; the
 energy term penalises controllers that buy accuracy with chattering motor commands."""
@@ -68,6 +79,7 @@ def run_episode(env, agent, seed: int | None, options: dict | None = None) -> di
     traj["return"] = float(np.sum(rewards))
     traj["steps"] = len(rewards) - 1
     traj["terminated"] = bool(terminated)
+    traj["planned_steps"] = int(getattr(env.unwrapped, "n_steps", traj["steps"]))
     return traj
 
 
@@ -89,18 +101,45 @@ def quadrant_switches(quadrant: np.ndarray) -> np.ndarray:
     return idx[1:][hit]
 
 
+def corner_times(traj: dict, accel: float = CORNER_ACCEL) -> np.ndarray:
+    """Times (s) of the reference's velocity corners (|dv_ref/dt| > ``accel``)."""
+    t, v_ref = traj["t"], traj["v_ref"]
+    if t.size < 2:
+        return np.zeros(0)
+    return t[np.abs(np.gradient(v_ref, t)) > accel]
+
+
+def corner_mask(traj: dict, accel: float = CORNER_ACCEL, settle: float = CORNER_SETTLE) -> np.ndarray:
+    """True for samples within ``settle`` s after a velocity corner of the reference."""
+    t = traj["t"]
+    corners = corner_times(traj, accel)
+    if corners.size == 0:
+        return np.zeros(t.size, dtype=bool)
+    k = np.searchsorted(corners, t, side="right") - 1  # last corner at or before each sample
+    last = np.where(k >= 0, corners[np.maximum(k, 0)], -np.inf)
+    return (t - last) <= settle
+
+
 def switch_fluctuation(traj: dict, window: float = SWITCH_WINDOW) -> dict[str, float]:
     """Velocity fluctuation at quadrant switches: the largest |v − v_ref| (mm/s) within ±window s of
-    any Q1<->Q2 / Q3<->Q4 switch, also as % of the largest |v_ref| in that window; NaN if none."""
+    any Q1<->Q2 / Q3<->Q4 switch, also as % of the largest |v_ref| in that window; NaN if none.
+    Switches within ±window of a reference velocity corner are left out (the corner, not the
+    switch, would dominate), as are switches where |v_ref| < 5 mm/s."""
     t, v, v_ref = traj["t"], traj["v"], traj["v_ref"]
     sw = quadrant_switches(traj["quadrant"])
+    corners = corner_times(traj)
+    if sw.size and corners.size:
+        near_corner = np.min(np.abs(t[sw][:, None] - corners[None, :]), axis=1) <= window
+        sw = sw[~near_corner]
+    sw = sw[np.abs(v_ref[sw]) >= 5e-3]
     if sw.size == 0:
         return {"vel_fluct_switch_mm_s": float("nan"), "vel_fluct_switch_pct": float("nan"), "n_switches": 0}
     ts = t[sw]
     # merge switches closer than the window (chattering counts once)
     keep = np.concatenate(([True], np.diff(ts) > window))
     ts = ts[keep]
-    near = np.abs(t[None, :] - ts[:, None]) <= window  # (events, samples)
+    # samples of the window, less those right after a reference corner
+    near = (np.abs(t[None, :] - ts[:, None]) <= window) & ~corner_mask(traj, settle=window)[None, :]
     err = np.abs(v - v_ref)[None, :]
     ref = np.abs(v_ref)[None, :]
     worst = np.max(np.where(near, err, 0.0), axis=1)
@@ -149,12 +188,17 @@ def episode_metrics(traj: dict) -> dict[str, float]:
         "max_vel_err_mm_s": float(np.max(np.abs(ev))) * MM,
         "rms_vel_err_mm_s": float(np.sqrt(np.mean(ev ** 2))) * MM,
     }
+    smooth = ~corner_mask(traj)
+    m["max_vel_err_smooth_mm_s"] = float(np.max(np.abs(ev[smooth]))) * MM if smooth.any() else float("nan")
     m.update(switch_fluctuation(traj))
     m.update(energies(traj))
     m["system_efficiency"] = _safe_ratio(m["energy_cylinder_in_kJ"], m["energy_electric_in_kJ"], 1e-3)
     m["recovery_efficiency"] = _safe_ratio(m["energy_electric_out_kJ"], m["energy_cylinder_out_kJ"], 1e-3)
     m["episode_reward"] = float(traj["return"])
     m["steps"] = int(traj["steps"])
+    planned = int(traj.get("planned_steps", traj["steps"])) or 1
+    m["failed"] = float(bool(traj.get("terminated", False)))
+    m["completed_fraction"] = min(1.0, traj["steps"] / planned)
     m["score"] = score(m)
     return m
 
@@ -162,10 +206,12 @@ def episode_metrics(traj: dict) -> dict[str, float]:
 def score(m: dict) -> float:
     """Leaderboard score of one episode's metrics (lower is better); see ``SCORE_WEIGHTS``."""
     s = sum(w * m[k] for k, w in SCORE_WEIGHTS.items())
+    s += FAILURE_PENALTY * m.get("failed", 0.0) * (1.0 - m.get("completed_fraction", 1.0))
     return float(s) if math.isfinite(s) else float("inf")
 
 
-AGG_MAX = ("max_pos_err_mm", "max_vel_err_mm_s", "vel_fluct_switch_mm_s", "vel_fluct_switch_pct")
+AGG_MAX = ("max_pos_err_mm", "max_vel_err_mm_s", "max_vel_err_smooth_mm_s", "vel_fluct_switch_mm_s",
+           "vel_fluct_switch_pct")
 
 
 def aggregate(metrics: list[dict]) -> dict[str, float]:

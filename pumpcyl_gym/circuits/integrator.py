@@ -1,0 +1,212 @@
+"""Fixed-step ROS2 integrator (Verwer et al. 1999), compiled with numba.
+
+The oil stiffness (hydraulic eigenvalues up to ~10⁴ 1/s, faster still at the valves and end stops)
+rules out explicit methods at a useful step. ROS2 is a two-stage, L-stable, linearly implicit
+Rosenbrock-W method of order 2 for *any* matrix W ≈ J, so one finite-difference Jacobian per step
+suffices and no Newton iteration is needed:
+
+    W = I − γ·h·J,  γ = 1 + 1/√2
+    W·k1 = f(y)
+    W·k2 = f(y + h·k1) − 2·k1
+    y⁺ = y + h·(3/2·k1 + 1/2·k2)
+
+The bookkeeping integrals g (energies, volumes) do not feed back; with W's rows for them set to the
+identity (allowed for a W-method) their update is the trapezoidal rule over the same two stages,
+so they are second order and consistent with the states.
+
+The embedded first-order solution y + h·k1 gives a local error estimate; steps that exceed the
+tolerances are halved (valve openings, end-stop contacts), so the nominal step stays large while
+sharp events are resolved.
+"""
+import math
+
+import numpy as np
+from numba import njit
+
+from . import layout as L
+from .model import rhs
+
+GAMMA = 1.0 + 1.0 / math.sqrt(2.0)
+# Finite-difference perturbation: sqrt(machine eps) times the larger of |y_i| and its typical size.
+FD_REL = 1.5e-8
+TYPICAL = np.array([1e-3, 1e-2, 1e6, 1e6, 1e6, 10.0, 1e3, 1e-5, 1e-2, 1e-2])
+# Local error tolerances per state (x m, v m/s, pA, pB, pacc Pa, ω rad/s, ω̇ rad/s², z m, poppets -)
+ATOL = np.array([1e-6, 1e-4, 2e4, 2e4, 2e4, 0.1, 100.0, 1e-7, 0.05, 0.05])
+RTOL = 1e-3
+MAX_HALVINGS = 6
+
+
+@njit(cache=True)
+def _lu_factor(A, perm, n):
+    """In-place LU factorisation with partial pivoting (Doolittle), perm records row swaps."""
+    for k in range(n):
+        piv = k
+        amax = abs(A[k, k])
+        for i in range(k + 1, n):
+            if abs(A[i, k]) > amax:
+                amax = abs(A[i, k])
+                piv = i
+        perm[k] = piv
+        if piv != k:
+            for j in range(n):
+                A[k, j], A[piv, j] = A[piv, j], A[k, j]
+        for i in range(k + 1, n):
+            A[i, k] /= A[k, k]
+            m = A[i, k]
+            if m != 0.0:
+                for j in range(k + 1, n):
+                    A[i, j] -= m * A[k, j]
+
+
+@njit(cache=True)
+def _lu_solve(A, perm, b, n):
+    """Solve with the factors of :func:`_lu_factor`; the solution overwrites b."""
+    for k in range(n):
+        p = perm[k]
+        if p != k:
+            b[k], b[p] = b[p], b[k]
+    for i in range(n):
+        s = b[i]
+        for j in range(i):
+            s -= A[i, j] * b[j]
+        b[i] = s
+    for i in range(n - 1, -1, -1):
+        s = b[i]
+        for j in range(i + 1, n):
+            s -= A[i, j] * b[j]
+        b[i] = s / A[i, i]
+
+
+@njit(cache=True)
+def _post_step(y, P):
+    """Keep states in their physical domain: pressures above the cavitation floor, poppets in [0, 1].
+
+    Returns the number of pressure clamps (should stay zero; the tests and the soak script count it).
+    """
+    clamps = 0
+    for i in (L.PA, L.PB, L.PACC):
+        if y[i] < P[L.PCAV]:
+            y[i] = P[L.PCAV]
+            clamps += 1
+    for i in (L.SA, L.SB):
+        y[i] = min(max(y[i], 0.0), 1.0)
+    return clamps
+
+
+@njit(cache=True)
+def _jacobian(y, P, u, kind, f0, J, fp, gp, yp):
+    """Forward-difference Jacobian J = ∂f/∂y at y (f0 = f(y) given)."""
+    n = L.NY
+    for j in range(n):
+        d = FD_REL * max(abs(y[j]), TYPICAL[j])
+        for i in range(n):
+            yp[i] = y[i]
+        yp[j] += d
+        rhs(yp, P, u, kind, fp, gp)
+        for i in range(n):
+            J[i, j] = (fp[i] - f0[i]) / d
+
+
+@njit(cache=True)
+def _factor_w(J, h, W, perm):
+    """W = I − γ·h·J, LU-factorised in place."""
+    n = L.NY
+    for i in range(n):
+        for j in range(n):
+            W[i, j] = -GAMMA * h * J[i, j]
+        W[i, i] += 1.0
+    _lu_factor(W, perm, n)
+
+
+@njit(cache=True)
+def _ros2_stages(y, P, u, kind, h, W, perm, f0, f1, g1, yp, k1, k2, y_new):
+    """ROS2 stages from y (f0 = f(y) given) into y_new; returns the scaled local error estimate."""
+    n = L.NY
+    for i in range(n):
+        k1[i] = f0[i]
+    _lu_solve(W, perm, k1, n)
+    for i in range(n):
+        yp[i] = y[i] + h * k1[i]
+    rhs(yp, P, u, kind, f1, g1)
+    for i in range(n):
+        k2[i] = f1[i] - 2.0 * k1[i]
+    _lu_solve(W, perm, k2, n)
+    err = 0.0
+    for i in range(n):
+        y_new[i] = y[i] + h * (1.5 * k1[i] + 0.5 * k2[i])
+        # y_new − (linearly implicit Euler y + h·k1), scaled by the tolerance of state i
+        e = abs(0.5 * h * (k1[i] + k2[i])) / (ATOL[i] + RTOL * abs(y[i]))
+        if e > err:
+            err = e
+    for i in (L.PA, L.PB, L.PACC):
+        if y_new[i] < P[L.PCAV] and y[i] > P[L.PCAV]:
+            err = max(err, 2.0)  # a step that jumps through the cavitation floor is rejected
+    return err
+
+
+@njit(cache=True)
+def advance(y, P, u, kind, h, n_steps, book):
+    """Integrate y (in place) over n_steps·h with inputs u held constant.
+
+    Steps of at most h. The Jacobian is evaluated at the start and reused (ROS2 is a W-method); a step
+    whose embedded error estimate exceeds the tolerances (ATOL, RTOL) is retried with a fresh Jacobian
+    and, if still too large, halved down to h/2^MAX_HALVINGS, so that sharp valve and end-stop events
+    are resolved. `book` accumulates the bookkeeping integrals. Returns the number of cavitation clamps.
+    """
+    n = L.NY
+    f0 = np.empty(n)
+    f1 = np.empty(n)
+    fp = np.empty(n)
+    g0 = np.empty(L.NG)
+    g1 = np.empty(L.NG)
+    gp = np.empty(L.NG)
+    yp = np.empty(n)
+    k1 = np.empty(n)
+    k2 = np.empty(n)
+    y_new = np.empty(n)
+    J = np.empty((n, n))
+    W = np.empty((n, n))
+    perm = np.empty(n, dtype=np.int64)
+    clamps = 0
+    total = n_steps * h
+    t = 0.0
+    level = 0  # current step is h / 2**level
+    fresh = False  # J evaluated at the current y
+    h_w = -1.0  # step size W was factorised for
+    rhs(y, P, u, kind, f0, g0)
+    while t < total * (1.0 - 1e-12):
+        hk = min(h / 2.0 ** level, total - t)
+        if h_w < 0.0:
+            _jacobian(y, P, u, kind, f0, J, fp, gp, yp)
+            fresh = True
+        if hk != h_w:
+            _factor_w(J, hk, W, perm)
+            h_w = hk
+        err = _ros2_stages(y, P, u, kind, hk, W, perm, f0, f1, g1, yp, k1, k2, y_new)
+        if err > 1.0:
+            if not fresh:
+                h_w = -1.0  # retry with a Jacobian at this state
+                continue
+            if level < MAX_HALVINGS:
+                level += 1
+                continue
+        for i in range(n):
+            y[i] = y_new[i]
+        for i in range(L.NG):
+            book[i] += 0.5 * hk * (g0[i] + g1[i])
+        clamps += _post_step(y, P)
+        t += hk
+        fresh = False
+        rhs(y, P, u, kind, f0, g0)
+        if err < 0.25 and level > 0:
+            level -= 1
+    return clamps
+
+
+@njit(cache=True)
+def evaluate(y, P, u, kind):
+    """Instantaneous dy/dt, bookkeeping rates (powers W, flows m³/s) and electric power at y."""
+    dy = np.empty(L.NY)
+    g = np.empty(L.NG)
+    p_elec = rhs(y, P, u, kind, dy, g)
+    return dy, g, p_elec

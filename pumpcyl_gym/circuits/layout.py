@@ -1,0 +1,67 @@
+"""Index layout of the numba state, input, parameter and bookkeeping vectors (all SI)."""
+
+SPC = 0
+DPC = 1
+CIRCUITS = {"SPC": SPC, "DPC": DPC}
+
+# --- state vector y -----------------------------------------------------------------------------
+X = 0        # piston position from fully retracted, m
+V = 1        # piston velocity, m/s (positive = extension)
+PA = 2       # cap-side chamber pressure, Pa abs
+PB = 3       # rod-side chamber pressure, Pa abs
+PACC = 4     # accumulator node pressure, Pa abs
+W = 5        # servo motor speed, rad/s
+WD = 6       # servo motor acceleration, rad/s²
+Z = 7        # LuGre bristle deflection, m
+SA = 8       # relative poppet opening of the valve between accumulator and A, -
+SB = 9       # relative poppet opening of the valve between accumulator and B, -
+NY = 10
+STATE_NAMES = ("x", "v", "p_A", "p_B", "p_acc", "motor_speed", "motor_accel", "bristle", "poppet_A", "poppet_B")
+
+# --- inputs, constant over one mechanism step -----------------------------------------------------
+U_CMD = 0    # motor speed command, rad/s (already limited)
+U_MASS = 1   # moving mass reduced to the rod incl. piston and rod, kg
+U_FEXT = 2   # external force on the rod (gravity, payload, disturbance, bench load), N, + pushes out
+NU = 3
+
+# --- bookkeeping (integrated with the states; energies J, volumes m³) -----------------------------
+E_ELEC_IN = 0
+E_ELEC_OUT = 1
+E_CYL_IN = 2
+E_CYL_OUT = 3
+E_DRIVE_LOSS = 4
+E_PUMP_FRICTION = 5
+E_PUMP_LEAKAGE = 6
+E_VALVE_LOSS = 7
+E_RELIEF_LOSS = 8
+E_STORED = 9         # compression work on the fluid and the accumulator gas, ∫ Σ p·C(p)·dp/dt
+E_SEAL_FRICTION = 10
+VOL_IN_A = 11        # ∫ net flow into chamber A
+VOL_IN_B = 12
+VOL_IN_ACC = 13
+VOL_COMP_A = 14      # ∫ C(p)·dp/dt, volume taken up by compression in chamber A
+VOL_COMP_B = 15
+VOL_COMP_ACC = 16
+E_SHAFT = 17         # net shaft energy of the pump/motor(s)
+E_CYL = 18           # net cylinder work (Eq. 30 integrated)
+NG = 19
+# instantaneous values that ride along in g (not integrated in a meaningful way)
+BOOK_NAMES = ("energy_electric_in", "energy_electric_out", "energy_cylinder_in", "energy_cylinder_out",
+              "loss_drive", "loss_pump_friction", "loss_pump_leakage", "loss_valves", "loss_relief",
+              "stored_compression", "loss_seal_friction", "volume_in_A", "volume_in_B", "volume_in_acc",
+              "volume_compression_A", "volume_compression_B", "volume_compression_acc", "energy_shaft",
+              "energy_cylinder")
+
+# --- parameter vector -----------------------------------------------------------------------------
+_P_NAMES = (
+    "RHO", "BF", "X0", "P0OIL", "NOIL", "PCAV",
+    "AA", "AB", "STROKE", "V0A", "V0B", "KSTOP", "CSTOP",
+    "FC", "FS", "VS", "SIG0", "SIG1", "SIG2", "FSCALE",
+    "CQ", "ACHK", "PCRACK", "PFULL", "PILOT", "TAU_POP", "DPTR", "PRELIEF", "ROVR", "ARELIEF",
+    "ACC_P0", "ACC_V0", "ACC_N", "ACC_RATIO", "ACC_VPORT",
+    "BW", "ZETA", "ETA_DRIVE",
+    "VRAD1", "K1", "T01", "KTP1", "VRAD2", "K2", "T02", "KTP2", "OMEGA_SMOOTH",
+)
+for _i, _n in enumerate(_P_NAMES):
+    globals()[_n] = _i
+NP = len(_P_NAMES)

@@ -1,0 +1,108 @@
+"""Right-hand side of the coupled circuit-cylinder-servo model, shared by SPC and DPC.
+
+    nodes:    chamber A, chamber B (Eq. 24-25), accumulator (Eq. 29), oil B(p) of Eq. 20
+    branches: the circuit's pump network (spc.py / dpc.py, Eq. 21-23), the valve network shared by
+              both (check valves Eq. 27-28 between accumulator and each chamber, with pilot for SPC),
+              relief valves chamber -> accumulator
+    piston:   m·dv/dt = pA·AA − pB·AB − F_friction (Eq. 26, LuGre) + F_end_stop + F_external
+    servo:    Eq. 19;  drive: Eq. 32;  powers: Eq. 30-31.
+"""
+from numba import njit
+
+from ..components import accumulator, cylinder, friction, oil, servo, valves
+from . import dpc, layout as L, spc
+
+
+@njit(cache=True)
+def _valves(pa, pb, pacc, sa, sb, P):
+    """Check valves accumulator -> chamber (pilot-operated when P[PILOT] > 0) and relief valves."""
+    q_ca = valves.orifice_flow(P[L.CQ], P[L.ACHK], sa, pacc - pa, P[L.RHO], P[L.DPTR])
+    q_cb = valves.orifice_flow(P[L.CQ], P[L.ACHK], sb, pacc - pb, P[L.RHO], P[L.DPTR])
+    tgt_a = valves.check_opening_target(pacc, pa, pb, P[L.PILOT], P[L.PCRACK], P[L.PFULL])
+    tgt_b = valves.check_opening_target(pacc, pb, pa, P[L.PILOT], P[L.PCRACK], P[L.PFULL])
+    q_ra = valves.relief_flow(pa, pacc, P[L.PRELIEF], P[L.ROVR], P[L.CQ], P[L.ARELIEF], P[L.RHO], P[L.DPTR])
+    q_rb = valves.relief_flow(pb, pacc, P[L.PRELIEF], P[L.ROVR], P[L.CQ], P[L.ARELIEF], P[L.RHO], P[L.DPTR])
+    loss_valve = q_ca * (pacc - pa) + q_cb * (pacc - pb)
+    loss_relief = q_ra * (pa - pacc) + q_rb * (pb - pacc)
+    return q_ca - q_ra, q_cb - q_rb, tgt_a, tgt_b, loss_valve, loss_relief
+
+
+@njit(cache=True)
+def bulk(p, P):
+    """B(p) of the oil-air mixture (Eq. 20) at a pressure kept above the cavitation floor, Pa."""
+    return oil.bulk_modulus(max(p, P[L.PCAV]), P[L.BF], P[L.X0], P[L.P0OIL], P[L.NOIL])
+
+
+@njit(cache=True)
+def accumulator_compliance(pacc, P):
+    """C(p) of the accumulator node: gas side plus oil in the port volume, m³/Pa."""
+    return (accumulator.gas_compliance(pacc, P[L.ACC_P0], P[L.ACC_V0], P[L.ACC_N], P[L.ACC_RATIO])
+            + P[L.ACC_VPORT] / bulk(pacc, P))
+
+
+@njit(cache=True)
+def rhs(y, P, u, kind, dy, g):
+    """Fill dy = dy/dt and g = d(bookkeeping)/dt for state y, parameters P, inputs u, circuit kind."""
+    x, v, pa, pb, pacc = y[L.X], y[L.V], y[L.PA], y[L.PB], y[L.PACC]
+    omega = y[L.W]
+    sa = min(max(y[L.SA], 0.0), 1.0)
+    sb = min(max(y[L.SB], 0.0), 1.0)
+    if kind == L.SPC:
+        qa, qb, qacc, torque, loss_fric, loss_leak = spc.pumps(pa, pb, pacc, omega, P)
+    else:
+        qa, qb, qacc, torque, loss_fric, loss_leak = dpc.pumps(pa, pb, pacc, omega, P)
+    va_in, vb_in, tgt_a, tgt_b, loss_valve, loss_relief = _valves(pa, pb, pacc, sa, sb, P)
+    qa += va_in
+    qb += vb_in
+    qacc -= va_in + vb_in
+
+    # chambers (Eq. 24-25) and accumulator node (Eq. 29)
+    vol_a, vol_b = cylinder.chamber_volumes(x, P[L.AA], P[L.AB], P[L.STROKE], P[L.V0A], P[L.V0B])
+    ca = vol_a / bulk(pa, P)
+    cb = vol_b / bulk(pb, P)
+    cacc = accumulator_compliance(pacc, P)
+    dpa = (qa - P[L.AA] * v) / ca
+    dpb = (qb + P[L.AB] * v) / cb
+    dpacc = qacc / cacc
+
+    # piston: hydraulic force, LuGre seal friction (Eq. 26), end stops, external load
+    f_hyd = pa * P[L.AA] - pb * P[L.AB]
+    dz, f_fr = friction.lugre(v, y[L.Z], P[L.FC], P[L.FS], P[L.VS], P[L.SIG0], P[L.SIG1], P[L.SIG2],
+                              P[L.FSCALE])
+    f_stop = cylinder.end_stop_force(x, v, P[L.STROKE], P[L.KSTOP], P[L.CSTOP])
+
+    dy[L.X] = v
+    dy[L.V] = (f_hyd - f_fr + f_stop + u[L.U_FEXT]) / u[L.U_MASS]
+    dy[L.PA] = dpa
+    dy[L.PB] = dpb
+    dy[L.PACC] = dpacc
+    dy[L.W] = y[L.WD]
+    dy[L.WD] = servo.speed_loop_accel(omega, y[L.WD], u[L.U_CMD], P[L.BW], P[L.ZETA])   # Eq. 19
+    dy[L.Z] = dz
+    dy[L.SA] = valves.poppet_rate(y[L.SA], tgt_a, P[L.TAU_POP])
+    dy[L.SB] = valves.poppet_rate(y[L.SB], tgt_b, P[L.TAU_POP])
+
+    # power and energy bookkeeping (Eq. 30-32)
+    p_shaft = omega * torque
+    p_elec = servo.electric_power(p_shaft, P[L.ETA_DRIVE])
+    p_cyl = f_hyd * v
+    g[L.E_ELEC_IN] = max(p_elec, 0.0)
+    g[L.E_ELEC_OUT] = max(-p_elec, 0.0)
+    g[L.E_CYL_IN] = max(p_cyl, 0.0)
+    g[L.E_CYL_OUT] = max(-p_cyl, 0.0)
+    g[L.E_DRIVE_LOSS] = p_elec - p_shaft
+    g[L.E_PUMP_FRICTION] = loss_fric
+    g[L.E_PUMP_LEAKAGE] = loss_leak
+    g[L.E_VALVE_LOSS] = loss_valve
+    g[L.E_RELIEF_LOSS] = loss_relief
+    g[L.E_STORED] = pa * ca * dpa + pb * cb * dpb + pacc * cacc * dpacc
+    g[L.E_SEAL_FRICTION] = f_fr * v
+    g[L.VOL_IN_A] = qa
+    g[L.VOL_IN_B] = qb
+    g[L.VOL_IN_ACC] = qacc
+    g[L.VOL_COMP_A] = ca * dpa
+    g[L.VOL_COMP_B] = cb * dpb
+    g[L.VOL_COMP_ACC] = cacc * dpacc
+    g[L.E_SHAFT] = p_shaft
+    g[L.E_CYL] = p_cyl
+    return p_elec

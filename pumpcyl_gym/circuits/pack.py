@@ -1,0 +1,51 @@
+"""Flatten :class:`~pumpcyl_gym.params.ModelParams` into the numba parameter vector."""
+import math
+
+import numpy as np
+
+from . import layout as L
+from .layout import SPC
+
+# Smoothing speed of the friction-torque sign (tanh(ω/ω_s)); 1 rad/s ≈ 10 rpm, far below working speeds.
+FRICTION_SIGN_SMOOTHING = 1.0  # rad/s, assumption
+
+
+def pump_units(params, circuit: int):
+    """[(displacement per rev, m³), ...] of the unit(s) on the shaft: SPC one, DPC (A, B)."""
+    pp = params.pump
+    if circuit == SPC:
+        return [pp.displacement_spc]
+    return [pp.displacement_dpc_a, pp.displacement_dpc_b]
+
+
+def pack(params, circuit: int) -> np.ndarray:
+    """The float64 parameter vector for circuit SPC or DPC."""
+    P = np.zeros(L.NP)
+    o, c, f, v, a, s, pp = (params.oil, params.cylinder, params.friction, params.valve, params.accumulator,
+                            params.servo, params.pump)
+    P[L.RHO], P[L.BF], P[L.X0], P[L.P0OIL], P[L.NOIL], P[L.PCAV] = (
+        o.density, o.bulk_modulus, o.air_fraction, o.reference_pressure, o.polytropic_index,
+        o.cavitation_pressure)
+    P[L.AA], P[L.AB], P[L.STROKE], P[L.V0A], P[L.V0B] = (
+        params.area_a, params.area_b, c.stroke, c.dead_volume_a, c.dead_volume_b)
+    P[L.KSTOP], P[L.CSTOP] = c.end_stop_stiffness, c.end_stop_damping
+    P[L.FC], P[L.FS], P[L.VS] = f.coulomb, f.static, f.stribeck_velocity
+    P[L.SIG0], P[L.SIG1], P[L.SIG2], P[L.FSCALE] = f.bristle_stiffness, f.bristle_damping, f.viscous, f.scale
+    P[L.CQ], P[L.ACHK], P[L.PCRACK], P[L.PFULL] = (v.discharge_coefficient, v.check_area,
+                                                   v.check_cracking_pressure, v.check_full_open_pressure)
+    P[L.PILOT] = v.pilot_ratio if circuit == SPC else 0.0  # DPC: plain anti-cavitation check valves
+    P[L.TAU_POP], P[L.DPTR] = v.poppet_time_constant, v.laminar_transition_pressure
+    P[L.PRELIEF], P[L.ROVR], P[L.ARELIEF] = v.relief_cracking_pressure, v.relief_override, v.relief_area
+    P[L.ACC_P0], P[L.ACC_V0], P[L.ACC_N] = a.precharge_pressure, a.volume, a.polytropic_index
+    P[L.ACC_RATIO], P[L.ACC_VPORT] = a.max_compression_ratio, a.port_volume
+    P[L.BW], P[L.ZETA], P[L.ETA_DRIVE] = s.bandwidth, s.damping, s.drive_efficiency
+    units = pump_units(params, circuit)
+    slots = [(L.VRAD1, L.K1, L.T01, L.KTP1), (L.VRAD2, L.K2, L.T02, L.KTP2)]
+    for disp, (iv, ik, it0, ikt) in zip(units, slots):
+        scale = disp / pp.reference_displacement
+        P[iv] = disp / (2 * math.pi)
+        P[ik] = params.leakage_coefficient(disp)
+        P[it0] = pp.friction_torque_0 * scale
+        P[ikt] = pp.friction_torque_gain * scale
+    P[L.OMEGA_SMOOTH] = FRICTION_SIGN_SMOOTHING
+    return P

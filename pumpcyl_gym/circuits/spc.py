@@ -1,0 +1,20 @@
+"""SPC pump network (paper Fig. 1a, Fig. 2): one pump/motor between chambers B and A.
+
+The SPC's two pilot-operated check valves (accumulator <-> each chamber, piloted by the opposite
+chamber) are the shared valve network of ``model.py`` with the pilot ratio of the parameters.
+"""
+from numba import njit
+
+from ..components import pump
+from . import layout as L
+
+
+@njit(cache=True)
+def pumps(pa, pb, pacc, omega, P):
+    """Flows into (A, B, accumulator) in m³/s, shaft torque N·m, friction and leakage losses W."""
+    # positive speed moves oil from B to A and extends the cylinder (Eq. 21-22)
+    q = pump.delivered_flow(omega, P[L.VRAD1], P[L.K1], pb, pa)
+    torque = pump.shaft_torque(omega, P[L.VRAD1], pa - pb, P[L.T01], P[L.KTP1], P[L.OMEGA_SMOOTH])
+    loss_fric = omega * pump.friction_torque(omega, pa - pb, P[L.T01], P[L.KTP1], P[L.OMEGA_SMOOTH])
+    loss_leak = P[L.K1] * (pa - pb) ** 2
+    return q, -q, 0.0, torque, loss_fric, loss_leak

@@ -1,0 +1,33 @@
+"""Single-rod cylinder: chamber volumes and pressure dynamics (Eq. 24-25), end stops.
+
+x is the piston position from fully retracted (0) to the stroke. The B-chamber volume uses AB (the
+paper prints AA in Eq. 25, a typo). Cylinder leakage is zero, as in the paper.
+"""
+from numba import njit
+
+
+@njit(cache=True)
+def chamber_volumes(x, area_a, area_b, stroke, v0a, v0b):
+    """Oil volumes of chambers A and B incl. dead volumes, m³ (denominators of Eq. 24-25)."""
+    return v0a + area_a * x, v0b + area_b * (stroke - x)
+
+
+@njit(cache=True)
+def pressure_rate(bulk, volume, q_in, volume_rate):
+    """dp/dt of a chamber (Eq. 24-25): B/V·(q_in − dV/dt), Pa/s."""
+    return bulk / volume * (q_in - volume_rate)
+
+
+@njit(cache=True)
+def end_stop_force(x, v, stroke, stiffness, damping):
+    """Contact force of the end stops at 0 and `stroke`, N (positive pushes the rod out).
+
+    Penalty contact, stiff spring plus damper that only pushes (no adhesion).
+    """
+    if x < 0.0:
+        f = -stiffness * x - damping * v
+        return f if f > 0.0 else 0.0
+    if x > stroke:
+        f = -stiffness * (x - stroke) - damping * v
+        return f if f < 0.0 else 0.0
+    return 0.0

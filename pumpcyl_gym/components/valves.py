@@ -1,0 +1,59 @@
+"""Valves: orifice flow (Eq. 27), pilot-operated and plain check valves (Eq. 28), relief valves.
+
+The orifice law q = Cq·A·x·sqrt(2|Δp|/ρ)·sign(Δp) has infinite conductance at Δp = 0. Below the
+laminar transition pressure Δp_tr it is replaced by the smooth form
+    q = Cq·A·x·sqrt(2/ρ) · Δp / (Δp² + Δp_tr²)^(1/4),
+which equals Eq. 27 for |Δp| ≫ Δp_tr.
+"""
+from numba import njit
+import math
+
+
+@njit(cache=True)
+def orifice_flow(cq, area, opening, dp, rho, dp_transition):
+    """Flow through an orifice of area `area`·`opening` from the high to the low side (Eq. 27), m³/s.
+
+    dp = p_upstream − p_downstream (Pa); positive flow goes downstream.
+    """
+    return cq * area * opening * math.sqrt(2.0 / rho) * dp / (dp * dp + dp_transition * dp_transition) ** 0.25
+
+
+@njit(cache=True)
+def check_opening_target(p_in, p_out, p_pilot, pilot_ratio, p_crack, p_full):
+    """Static relative opening of a (pilot-operated) check valve, Eq. 28, clipped to [0, 1].
+
+    Normal flow in -> out opens it once (p_in − p_out) exceeds the cracking pressure; the pilot
+    piston (area ratio `pilot_ratio` to the seat) pushes it open with (p_pilot − p_in).
+    Forces are divided by the seat area: FS0/AS = p_crack, kS/AS = p_full − p_crack.
+    pilot_ratio = 0 gives a plain check valve.
+    """
+    pilot = p_pilot - p_in
+    if pilot < 0.0:
+        pilot = 0.0
+    x = (pilot_ratio * pilot + (p_in - p_out) - p_crack) / (p_full - p_crack)
+    if x < 0.0:
+        return 0.0
+    if x > 1.0:
+        return 1.0
+    return x
+
+
+@njit(cache=True)
+def poppet_rate(opening, target, time_constant):
+    """First-order poppet dynamics (paper Sec. 3.3.4, 1 ms), 1/s."""
+    return (target - opening) / time_constant
+
+
+@njit(cache=True)
+def relief_flow(p, p_tank, p_crack, override, cq, area, rho, dp_transition):
+    """Direct-operated relief valve from a chamber at p to the accumulator at p_tank, m³/s.
+
+    Opening rises linearly from 0 at the cracking pressure to 1 at cracking + override.
+    Not in the paper; present in every real circuit.
+    """
+    x = (p - p_crack) / override
+    if x <= 0.0:
+        return 0.0
+    if x > 1.0:
+        x = 1.0
+    return orifice_flow(cq, area, x, p - p_tank, rho, dp_transition)

@@ -1,0 +1,288 @@
+"""Gymnasium environments SPC-v0 and DPC-v0: position control of the excavator arm cylinder."""
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from ..circuits import layout as L
+from ..mechanism import Bench, ExcavatorArm
+from ..params import ModelParams, make_params
+from ..system import PumpCylinderSystem
+from . import randomization
+from .references import sample_reference
+
+# observation scales (physical value / scale is about unit range)
+V_SCALE = 0.3        # m/s, near the top speed of the cylinder
+P_SCALE = 25.0e6     # Pa, about the relief pressure
+PACC_SCALE = 2.0e6   # Pa, accumulator working range
+PREVIEW_SCALE = 0.05  # m
+ERROR_SCALE = 0.01   # m
+# reward scales
+REWARD_ERROR_SCALE = 0.01   # m: an error of 10 mm costs 1 per step at tracking weight 1
+REWARD_POWER_SCALE = 1.0e3  # W: a net electric draw of 1 kW costs 1 per step at energy weight 1
+STANDSTILL_SPEED = 1.0e-3   # m/s, |v| below it is quadrant 0
+OPTION_KEYS = ("reference", "payload_kg", "randomize")
+
+
+class PumpCylinderEnv(gym.Env):
+    """Position control of a variable-speed pump-controlled asymmetric cylinder (Zhang et al. 2020).
+
+    The arm cylinder (50/30 × 400 mm) of a micro-excavator is driven by a servo motor turning the pump(s)
+    of the circuit: **SPC** (one 11.3 cm³/rev pump between the chambers, two pilot-operated check valves
+    to a 0.7 L accumulator) or **DPC** (11.3 and 7.1 cm³/rev pumps on one shaft, each between a chamber
+    and the accumulator, two anti-cavitation check valves). The agent commands the motor speed.
+
+    ## Action Space
+    ``Box(-1, 1, (1,), float32)``: servo speed command as a fraction of ``max_motor_speed_rpm``;
+    positive extends the cylinder. Finite values outside [-1, 1] are clipped; NaN, inf, a wrong shape or
+    a non-numeric action raise ``ValueError``.
+
+    ## Observation Space
+    ``Box(-inf, inf, (9 + len(preview_horizon),), float32)``, what a real controller can measure:
+
+    | idx | observation | scale |
+    |-----|-------------|-------|
+    | 0 | rod position x (0 = fully retracted) | / stroke (0.4 m) |
+    | 1 | rod velocity v | / 0.3 m/s |
+    | 2 | chamber A pressure, absolute | / 25 MPa |
+    | 3 | chamber B pressure, absolute | / 25 MPa |
+    | 4 | accumulator pressure, absolute | / 2 MPa |
+    | 5 | motor speed | / max motor speed |
+    | 6 | reference x_ref | / stroke |
+    | 7 | reference velocity v_ref | / 0.3 m/s |
+    | 8.. | preview x_ref(t+τ) − x_ref(t) for each τ in ``preview_horizon`` | / 0.05 m |
+    | last | tracking error x_ref − x | / 0.01 m |
+
+    ## Rewards
+    ``r = −w_track·((x_ref − x)/10 mm)² − w_energy·(E_in − E_out)/(1 kW·dt)`` per step, with the
+    electric energy drawn E_in and recovered E_out during the step; weights ``reward_tracking_weight``
+    (default 1) and ``reward_energy_weight`` (default 0.1).
+
+    ## Starting State
+    At rest at the reference's initial position, pressures in static equilibrium with the load (the
+    low-pressure chamber at accumulator pressure), motor at standstill.
+
+    ## Episode End
+    Truncation after ``episode_seconds``. Termination only on a real failure: a chamber or the
+    accumulator reached the cavitation floor (``info["failure"] = "cavitation"``).
+
+    ## Arguments
+    ``gym.make("SPC-v0" | "DPC-v0", control_frequency=200, episode_seconds=10, max_motor_speed_rpm=3000,
+    mechanism="excavator" | "bench", external_force=None, params=None, randomize=False, reference="paper",
+    preview_horizon=(0.02, 0.05, 0.1, 0.2), reward_tracking_weight=1.0, reward_energy_weight=0.1,
+    render_mode=None)``. ``params`` takes dotted overrides (``{"oil.air_fraction": 0.01}``) or a
+    :class:`~pumpcyl_gym.params.ModelParams`. ``external_force(t, x, v) -> N`` acts on the bench mass.
+
+    ## Reset Options
+    ``options["reference"]``: ``"paper"``, ``"random"``, ``"sine"``, ``"step"``, a callable ``t -> x_ref`` (m)
+    or an array sampled at the agent step; ``options["payload_kg"]``; ``options["randomize"]`` (bool).
+    Randomisation (``randomization.DEFAULT_RANGES``) draws payload, boom and bucket angles, pump
+    volumetric efficiency, air content, friction scale and a load disturbance.
+
+    ## Info
+    SI units: ``t, x, v, x_ref, v_ref, p_A, p_B, p_acc, motor_speed, motor_speed_cmd, hydraulic_force,
+    quadrant, power_cylinder, power_electric, energy_electric_in, energy_electric_out,
+    energy_cylinder_in, energy_cylinder_out`` (see README).
+    """
+
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 25}
+
+    def __init__(self, circuit: str = "SPC", control_frequency: float = 200.0, episode_seconds: float = 10.0,
+                 max_motor_speed_rpm: float = 3000.0, mechanism: str = "excavator", external_force=None,
+                 params: ModelParams | dict | None = None, randomize: bool = False, reference="paper",
+                 preview_horizon=(0.02, 0.05, 0.1, 0.2), reward_tracking_weight: float = 1.0,
+                 reward_energy_weight: float = 0.1, render_mode: str | None = None):
+        for name, value in (("control_frequency", control_frequency), ("episode_seconds", episode_seconds),
+                            ("max_motor_speed_rpm", max_motor_speed_rpm)):
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
+                    or value <= 0:
+                raise ValueError(f"{name} = {value!r} must be a positive finite number")
+        for name, value in (("reward_tracking_weight", reward_tracking_weight),
+                            ("reward_energy_weight", reward_energy_weight)):
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise ValueError(f"{name} = {value!r} must be a finite number")
+        if mechanism not in ("excavator", "bench"):
+            raise ValueError(f"mechanism = {mechanism!r} must be 'excavator' or 'bench'")
+        if external_force is not None and mechanism != "bench":
+            raise ValueError("external_force is only used with mechanism='bench'")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode = {render_mode!r} must be one of {self.metadata['render_modes']}")
+        preview = tuple(float(tau) for tau in preview_horizon)
+        if any(not math.isfinite(tau) or tau < 0 for tau in preview):
+            raise ValueError(f"preview_horizon = {preview_horizon!r} must hold non-negative seconds")
+        self.circuit = circuit
+        self.control_frequency = float(control_frequency)
+        self.dt = 1.0 / self.control_frequency
+        self.episode_seconds = float(episode_seconds)
+        self.n_steps = int(round(self.episode_seconds * self.control_frequency))
+        self.max_motor_speed_rpm = float(max_motor_speed_rpm)
+        self.max_motor_speed = self.max_motor_speed_rpm * 2 * math.pi / 60
+        self.mechanism_name = mechanism
+        self.base_params = make_params(params)
+        self.params = self.base_params
+        self.randomize = bool(randomize)
+        self.default_reference = reference
+        self.preview_horizon = preview
+        self.reward_tracking_weight = float(reward_tracking_weight)
+        self.reward_energy_weight = float(reward_energy_weight)
+        self.render_mode = render_mode
+        self.external_force = external_force
+        self.mechanism = self._make_mechanism(self.base_params)
+        self.system = PumpCylinderSystem(circuit, self.base_params, self.mechanism)
+
+        self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
+        n_obs = 9 + len(preview)
+        self.observation_space = spaces.Box(-np.inf, np.inf, (n_obs,), np.float32)
+        self._renderer = None
+        self._k = 0
+        self._x_ref = None
+        self.episode_info: dict[str, Any] = {}
+
+    def _make_mechanism(self, params: ModelParams, payload_kg: float = 0.0):
+        if self.mechanism_name == "bench":
+            return Bench(params.bench.mass + payload_kg, self.external_force)
+        return ExcavatorArm(params)
+
+    # --- gymnasium API ------------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        options = dict(options or {})
+        unknown = set(options) - set(OPTION_KEYS)
+        if unknown:
+            raise ValueError(f"unknown reset option(s) {sorted(unknown)}: valid options are {OPTION_KEYS}")
+        randomize = bool(options.get("randomize", self.randomize))
+        rng = self.np_random
+        draw = randomization.draw(rng, self.episode_seconds) if randomize else {}
+        payload = options.get("payload_kg", draw.get("payload_kg", self.base_params.excavator.payload_mass))
+        if isinstance(payload, bool) or not isinstance(payload, (int, float, np.floating, np.integer)) \
+                or not math.isfinite(payload) or payload < 0:
+            raise ValueError(f"payload_kg = {payload!r} must be a finite mass >= 0 kg")
+        payload = float(payload)
+        params = self.base_params
+        if randomize:
+            params = params.replace({k: draw[k] for k in ("pump.volumetric_efficiency", "oil.air_fraction",
+                                                          "friction.scale")})
+        self.params = params
+        self.mechanism = self._make_mechanism(params, payload)
+        self.system = PumpCylinderSystem(self.circuit, params, self.mechanism)
+
+        stroke = params.cylinder.stroke
+        n_grid = self.n_steps + 1 + int(math.ceil(max(self.preview_horizon, default=0.0) / self.dt)) + 1
+        self._t_grid = np.arange(n_grid) * self.dt
+        spec = options.get("reference", self.default_reference)
+        x_ref = sample_reference(spec, self._t_grid, stroke, rng, randomize)
+        if not callable(spec) and not isinstance(spec, str):
+            x_ref[self.n_steps + 1:] = x_ref[min(self.n_steps, len(x_ref) - 1)]
+        self._x_ref = x_ref
+        self._v_ref = np.gradient(x_ref, self.dt)
+        mech_opts = {"disturbance": draw.get("disturbance")}
+        if self.mechanism_name == "excavator":
+            mech_opts.update(payload_kg=payload, boom_angle=draw.get("boom_angle"),
+                             bucket_angle=draw.get("bucket_angle"))
+        self.system.reset(float(x_ref[0]), **mech_opts)
+        self._k = 0
+        self._cmd = 0.0
+        self.episode_info = {"randomized": randomize, "payload_kg": payload,
+                             **{k: v for k, v in draw.items() if k != "payload_kg"}}
+        info = self._info()
+        return self._obs(info), info
+
+    def step(self, action):
+        if self._x_ref is None:
+            raise RuntimeError("call reset() before step()")
+        a = self._check_action(action)
+        self._cmd = a * self.max_motor_speed
+        e_before = self.system.book[L.E_ELEC_IN] - self.system.book[L.E_ELEC_OUT]
+        clamps = self.system.step(self._cmd, self.dt)
+        self._k += 1
+        info = self._info()
+        e_net = self.system.book[L.E_ELEC_IN] - self.system.book[L.E_ELEC_OUT] - e_before
+        err = info["x_ref"] - info["x"]
+        reward = (-self.reward_tracking_weight * (err / REWARD_ERROR_SCALE) ** 2
+                  - self.reward_energy_weight * e_net / (REWARD_POWER_SCALE * self.dt))
+        terminated = clamps > 0
+        if terminated:
+            info["failure"] = "cavitation"
+        truncated = self._k >= self.n_steps
+        if self.render_mode == "human":
+            self.render()
+        return self._obs(info), float(reward), bool(terminated), bool(truncated), info
+
+    def _check_action(self, action) -> float:
+        try:
+            a = np.asarray(action, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(f"action {action!r} is not numeric: expected an array of shape (1,)") from None
+        if a.shape != (1,):
+            raise ValueError(f"action {action!r} has shape {a.shape}: expected shape (1,)")
+        if not np.isfinite(a[0]):
+            raise ValueError(f"action {action!r} is not finite")
+        return float(min(max(a[0], -1.0), 1.0))
+
+    # --- observation and info -------------------------------------------------------------------------
+    def _ref_at(self, t):
+        return float(np.interp(t, self._t_grid, self._x_ref))
+
+    def _info(self) -> dict:
+        y, sysm = self.system.y, self.system
+        k = self._k
+        t = k * self.dt
+        v = float(y[L.V])
+        f_hyd = float(sysm.hydraulic_force)
+        if abs(v) < STANDSTILL_SPEED:
+            quadrant = 0
+        elif v > 0:
+            quadrant = 1 if f_hyd < 0 else 2
+        else:
+            quadrant = 3 if f_hyd > 0 else 4
+        _, _, p_elec = sysm.instantaneous()
+        b = sysm.book
+        stroke = self.params.cylinder.stroke
+        return {
+            "t": t, "x": float(min(max(y[L.X], 0.0), stroke)), "v": v,
+            "x_ref": float(self._x_ref[k]), "v_ref": float(self._v_ref[k]),
+            "p_A": float(y[L.PA]), "p_B": float(y[L.PB]), "p_acc": float(y[L.PACC]),
+            "motor_speed": float(y[L.W]), "motor_speed_cmd": float(self._cmd if k else 0.0),
+            "hydraulic_force": f_hyd, "quadrant": quadrant,
+            "power_cylinder": f_hyd * v, "power_electric": float(p_elec),
+            "energy_electric_in": float(b[L.E_ELEC_IN]), "energy_electric_out": float(b[L.E_ELEC_OUT]),
+            "energy_cylinder_in": float(b[L.E_CYL_IN]), "energy_cylinder_out": float(b[L.E_CYL_OUT]),
+        }
+
+    def _obs(self, info) -> np.ndarray:
+        stroke = self.params.cylinder.stroke
+        t = info["t"]
+        preview = [(self._ref_at(t + tau) - info["x_ref"]) / PREVIEW_SCALE for tau in self.preview_horizon]
+        obs = [info["x"] / stroke, info["v"] / V_SCALE, info["p_A"] / P_SCALE, info["p_B"] / P_SCALE,
+               info["p_acc"] / PACC_SCALE, info["motor_speed"] / self.max_motor_speed,
+               info["x_ref"] / stroke, info["v_ref"] / V_SCALE, *preview,
+               (info["x_ref"] - info["x"]) / ERROR_SCALE]
+        return np.asarray(obs, dtype=np.float32)
+
+    # --- rendering ---------------------------------------------------------------------------------
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
+            return None
+        if self._renderer is None:
+            from .rendering import Renderer
+            self._renderer = Renderer(self)
+        frame = self._renderer.frame()
+        if self.render_mode == "human":
+            self._renderer.show(frame)
+            return None
+        return frame
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state["_renderer"] = None
+        return state

@@ -1,0 +1,117 @@
+"""Position references x_ref(t) for the rod, in metres from fully retracted.
+
+A reference is sampled once per episode on the agent grid (plus the preview horizon) and
+interpolated from there; velocities are its central differences.
+"""
+from __future__ import annotations
+
+import math
+from typing import Callable
+
+import numpy as np
+
+# The paper's profile (Sec. 4, NOTES.md): hold retracted to 1.0 s, extend to 4.73 s, hold to 5.5 s,
+# retract to 9.2 s, hold to 10 s. "Fully retracted/extended" are taken 10 mm inside the end stops
+# so that the targets are positions a controller can hold, not the stops themselves (assumption).
+PAPER_TIMES = (1.0, 4.73, 5.5, 9.2)
+END_MARGIN = 0.010  # m
+RANDOM_SPEED = (0.04, 0.15)  # m/s, average speed of a random move
+RANDOM_HOLD = (0.2, 1.5)  # s, duration of a random hold
+SINE_AMPLITUDE = (0.05, 0.17)  # m
+SINE_FREQUENCY = (0.05, 0.3)  # Hz
+KINDS = ("paper", "random", "sine", "step")
+
+
+def paper_profile(t, stroke):
+    """The paper's extend-hold-retract profile with linear ramps, m."""
+    lo, hi = END_MARGIN, stroke - END_MARGIN
+    t1, t2, t3, t4 = PAPER_TIMES
+    t = np.asarray(t, dtype=float)
+    up = lo + (hi - lo) * np.clip((t - t1) / (t2 - t1), 0.0, 1.0)
+    down = hi - (hi - lo) * np.clip((t - t3) / (t4 - t3), 0.0, 1.0)
+    return np.where(t < t3, up, down)
+
+
+def _cosine_move(s):
+    return 0.5 * (1.0 - np.cos(np.pi * np.clip(s, 0.0, 1.0)))
+
+
+def random_profile(t, stroke, rng: np.random.Generator):
+    """A random smooth sequence of holds and raised-cosine moves between random targets, m."""
+    lo, hi = END_MARGIN, stroke - END_MARGIN
+    t = np.asarray(t, dtype=float)
+    x = np.empty_like(t)
+    t_end = float(t[-1])
+    pos = rng.uniform(lo, hi)
+    segments = []  # (t_start, t_stop, x_from, x_to)
+    now = 0.0
+    while now <= t_end:
+        hold = rng.uniform(*RANDOM_HOLD)
+        segments.append((now, now + hold, pos, pos))
+        now += hold
+        target = rng.uniform(lo, hi)
+        duration = max(abs(target - pos) / rng.uniform(*RANDOM_SPEED), 0.2)
+        segments.append((now, now + duration, pos, target))
+        now += duration
+        pos = target
+    for a, b, xa, xb in segments:
+        m = (t >= a) & (t <= b)
+        x[m] = xa + (xb - xa) * _cosine_move((t[m] - a) / (b - a))
+    return x
+
+
+def sine_profile(t, stroke, amplitude, frequency):
+    """Sinusoid about mid-stroke, m."""
+    return 0.5 * stroke + amplitude * np.sin(2 * math.pi * frequency * np.asarray(t, dtype=float))
+
+
+def step_profile(t, stroke, levels, times):
+    """Piecewise constant levels (m) switching at `times` (s)."""
+    t = np.asarray(t, dtype=float)
+    idx = np.searchsorted(np.asarray(times), t, side="right")
+    return np.asarray(levels)[idx]
+
+
+def sample_reference(spec, t_grid: np.ndarray, stroke: float, rng: np.random.Generator, randomize: bool):
+    """x_ref on t_grid (m) for a reference spec: kind name, callable t -> m, or array on the grid."""
+    if isinstance(spec, str):
+        if spec == "paper":
+            x = paper_profile(t_grid, stroke)
+        elif spec == "random":
+            x = random_profile(t_grid, stroke, rng)
+        elif spec == "sine":
+            if randomize:
+                amp, freq = rng.uniform(*SINE_AMPLITUDE), rng.uniform(*SINE_FREQUENCY)
+            else:
+                amp, freq = 0.15, 0.2
+            x = sine_profile(t_grid, stroke, amp, freq)
+        elif spec == "step":
+            if randomize:
+                levels = rng.uniform(END_MARGIN, stroke - END_MARGIN, size=4)
+                times = np.sort(rng.uniform(0.5, t_grid[-1], size=3))
+            else:
+                levels, times = [0.1 * stroke / 0.4, 0.3 * stroke / 0.4, 0.2 * stroke / 0.4, 0.1 * stroke / 0.4], \
+                    [1.0, 4.0, 7.0]
+            x = step_profile(t_grid, stroke, levels, times)
+        else:
+            raise ValueError(f"unknown reference {spec!r}: use one of {KINDS}, a callable t -> x_ref (m) "
+                             f"or an array sampled at the agent step")
+    elif callable(spec):
+        x = np.array([float(spec(float(tk))) for tk in t_grid])
+    else:
+        try:
+            arr = np.asarray(spec, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"reference {spec!r} is neither a kind name, a callable nor an array") from None
+        if arr.ndim != 1 or arr.size == 0:
+            raise ValueError(f"a reference array must be 1-D and non-empty, got shape {arr.shape}")
+        x = np.empty_like(t_grid)
+        n = min(arr.size, t_grid.size)
+        x[:n] = arr[:n]
+        x[n:] = arr[-1]  # hold the last sample
+    if not np.all(np.isfinite(x)):
+        raise ValueError("the reference contains NaN or inf")
+    if x.min() < 0.0 or x.max() > stroke:
+        raise ValueError(f"the reference leaves the stroke [0, {stroke}] m: it spans "
+                         f"[{x.min():.4f}, {x.max():.4f}] m")
+    return x

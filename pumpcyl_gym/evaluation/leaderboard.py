@@ -1,0 +1,219 @@
+"""The leaderboard: every agent on every env and suite, in parallel, with a rich progress bar;
+writes ``leaderboard.md``, ``leaderboard.csv``, ``leaderboard.json`` and one PNG per env and agent."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import multiprocessing as mp
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+
+from . import metrics as M
+from .suites import ENV_IDS, SUITES, run_spec, suite_episodes
+
+RANK_SUITE = "random"
+"""Agents are ranked per env by their mean score on this suite (the one nothing is tuned on)."""
+
+COLUMNS = [  # (key, header, format)
+    ("score", "score", "{:.2f}"),
+    ("rms_pos_err_mm", "RMS e [mm]", "{:.2f}"),
+    ("max_pos_err_mm", "max e [mm]", "{:.1f}"),
+    ("max_vel_err_mm_s", "max e_v [mm/s]", "{:.1f}"),
+    ("vel_fluct_switch_mm_s", "fluct@switch [mm/s]", "{:.1f}"),
+    ("energy_electric_in_kJ", "E_el in [kJ]", "{:.2f}"),
+    ("energy_electric_out_kJ", "E_el out [kJ]", "{:.2f}"),
+    ("system_efficiency", "η_sys", "{:.1%}"),
+    ("recovery_efficiency", "η_rec", "{:.1%}"),
+    ("episode_reward", "reward", "{:.1f}"),
+]
+CSV_KEYS = ["rank", "agent", "env", "suite", "episodes", "score", "rms_pos_err_mm", "max_pos_err_mm",
+            "max_vel_err_mm_s", "rms_vel_err_mm_s", "vel_fluct_switch_mm_s", "vel_fluct_switch_pct",
+            "energy_electric_in_kJ", "energy_electric_out_kJ", "energy_cylinder_in_kJ", "energy_cylinder_out_kJ",
+            "system_efficiency", "recovery_efficiency", "episode_reward"]
+
+
+def fmt(value, pattern: str) -> str:
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return "–"
+    return pattern.format(value)
+
+
+def _job(args):
+    env_id, spec, ep, keep = args
+    return run_spec(env_id, spec, ep, keep_traj=keep)
+
+
+def _init_worker():
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    import matplotlib
+    matplotlib.use("Agg")
+
+
+def run_leaderboard(agent_specs, env_ids=ENV_IDS, suites=SUITES, quick=False, workers=2,
+                    show_progress=True) -> dict:
+    """Run every (agent, env, suite episode); returns ``{"summaries", "episodes", "paper"}``."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    jobs = []
+    for spec in agent_specs:
+        for env_id in env_ids:
+            for suite in suites:
+                for ep in suite_episodes(suite, quick):
+                    jobs.append((env_id, spec, ep, suite == "paper"))
+    results = []
+    t0 = time.time()
+    with Progress(TextColumn("[bold]leaderboard"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                  TextColumn("{task.description}"), disable=not show_progress) as progress:
+        task = progress.add_task("", total=len(jobs))
+        if workers <= 1:
+            for j in jobs:
+                results.append(_job(j))
+                progress.update(task, advance=1, description=f"{j[1]} {j[0]} {j[2].label}")
+        else:
+            ctx = mp.get_context("fork")
+            with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_worker) as pool:
+                futures = {pool.submit(_job, j): j for j in jobs}
+                for f in as_completed(futures):
+                    j = futures[f]
+                    results.append(f.result())
+                    progress.update(task, advance=1, description=f"{j[1]} {j[0]} {j[2].label}")
+    # summaries per (agent, env, suite), in a stable order
+    summaries = []
+    for spec in agent_specs:
+        for env_id in env_ids:
+            for suite in suites:
+                eps = [r for r in results if r["agent"] == spec and r["env"] == env_id and r["suite"] == suite]
+                eps.sort(key=lambda r: (r["label"], r["seed"]))
+                s = M.aggregate([r["metrics"] for r in eps])
+                s.update(agent=spec, env=env_id, suite=suite)
+                summaries.append(s)
+    _rank(summaries, env_ids, suites)
+    paper = {(r["agent"], r["env"]): r for r in results if r["suite"] == "paper"}
+    return {"summaries": summaries, "episodes": results, "paper": paper, "quick": quick,
+            "wall_s": time.time() - t0}
+
+
+def _rank(summaries, env_ids, suites):
+    rank_suite = RANK_SUITE if RANK_SUITE in suites else suites[0]
+    for env_id in env_ids:
+        ranked = sorted((s for s in summaries if s["env"] == env_id and s["suite"] == rank_suite),
+                        key=lambda s: s.get("score", math.inf))
+        order = {s["agent"]: i + 1 for i, s in enumerate(ranked)}
+        for s in summaries:
+            if s["env"] == env_id:
+                s["rank"] = order.get(s["agent"])
+
+
+def print_table(board: dict, console=None) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    console = console or Console()
+    envs = list(dict.fromkeys(s["env"] for s in board["summaries"]))
+    for env_id in envs:
+        rows = sorted((s for s in board["summaries"] if s["env"] == env_id),
+                      key=lambda s: (s.get("rank") or 99, SUITES.index(s["suite"]) if s["suite"] in SUITES else 9))
+        table = Table(title=f"{env_id} leaderboard (ranked by mean score on the '{RANK_SUITE}' suite, lower is better)")
+        for h in ("rank", "agent", "suite", "n"):
+            table.add_column(h, justify="left" if h in ("agent", "suite") else "right")
+        for _, h, _ in COLUMNS:
+            table.add_column(h, justify="right")
+        for s in rows:
+            table.add_row(str(s.get("rank", "")), s["agent"], s["suite"], str(s.get("episodes", "")),
+                          *[fmt(s.get(k), f) for k, _, f in COLUMNS])
+        console.print(table)
+
+
+def table4_rows(board: dict):
+    """(agent, env, {phase: (max e_v mm/s, max e mm)}) for each paper-suite run."""
+    for (spec, env_id), r in sorted(board["paper"].items()):
+        if "table4" in r:
+            yield spec, env_id, r["table4"]
+
+
+def write_outputs(board: dict, out_dir: Path, plots: bool = True) -> list[Path]:
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written = []
+    # CSV
+    p = out_dir / "leaderboard.csv"
+    with open(p, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=CSV_KEYS, extrasaction="ignore")
+        w.writeheader()
+        for s in board["summaries"]:
+            w.writerow({k: s.get(k) for k in CSV_KEYS})
+    written.append(p)
+    # JSON (summaries, Table 4, per-episode metrics; no trajectories)
+    p = out_dir / "leaderboard.json"
+    doc = {"quick": board["quick"], "rank_suite": RANK_SUITE, "score_weights": M.SCORE_WEIGHTS,
+           "summaries": board["summaries"],
+           "table4": [{"agent": a, "env": e, "phases": t} for a, e, t in table4_rows(board)],
+           "episodes": [{k: v for k, v in r.items() if k != "traj"} for r in board["episodes"]]}
+    with open(p, "w") as f:
+        json.dump(doc, f, indent=1, default=_json_default)
+    written.append(p)
+    # Markdown
+    p = out_dir / "leaderboard.md"
+    p.write_text(markdown(board))
+    written.append(p)
+    if plots:
+        from .plots import plot_episode
+        pdir = out_dir / "plots"
+        pdir.mkdir(exist_ok=True)
+        for (spec, env_id), r in sorted(board["paper"].items()):
+            if "traj" in r:
+                safe = spec.replace("/", "_").replace(":", "_")
+                q = pdir / f"{env_id}_{safe}.png"
+                m = r["metrics"]
+                plot_episode(r["traj"], q, f"{env_id}, agent {spec}, paper profile: RMS error "
+                             f"{m['rms_pos_err_mm']:.2f} mm, max {m['max_pos_err_mm']:.1f} mm")
+                written.append(q)
+    return written
+
+
+def _json_default(o):
+    import numpy as np
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(type(o))
+
+
+def markdown(board: dict) -> str:
+    lines = ["# pumpcyl-gym leaderboard", ""]
+    if board["quick"]:
+        lines += ["**Quick (CI) run: reduced suites, not the official leaderboard.**", ""]
+    lines += [f"Ranked per environment by the mean episode score on the `{RANK_SUITE}` suite "
+              f"(lower is better; score = " + " + ".join(f"{w}·{k}" for k, w in M.SCORE_WEIGHTS.items()) + ").",
+              "Errors are against the environment's reference (x_ref, v_ref); worst-case columns are maxima over "
+              "the suite's episodes, the others means; energies are means per episode; efficiencies from the "
+              "energy totals (paper Sec. 3.3.6).", ""]
+    envs = list(dict.fromkeys(s["env"] for s in board["summaries"]))
+    for env_id in envs:
+        lines += [f"## {env_id}", "", "| rank | agent | suite | n | " + " | ".join(h for _, h, _ in COLUMNS) + " |",
+                  "|" + "---|" * (4 + len(COLUMNS))]
+        rows = sorted((s for s in board["summaries"] if s["env"] == env_id),
+                      key=lambda s: (s.get("rank") or 99, SUITES.index(s["suite"]) if s["suite"] in SUITES else 9))
+        for s in rows:
+            lines.append(f"| {s.get('rank', '')} | {s['agent']} | {s['suite']} | {s.get('episodes', '')} | "
+                         + " | ".join(fmt(s.get(k), f) for k, _, f in COLUMNS) + " |")
+        lines.append("")
+    t4 = list(table4_rows(board))
+    if t4:
+        phases = list(M.PAPER_PHASES)
+        lines += ["## Paper profile: Table 4 (max velocity error mm/s / max position error mm per phase)", "",
+                  "| agent | env | " + " | ".join(f"{p} ({a:g}–{b:g} s)" for p, (a, b) in M.PAPER_PHASES.items()) + " |",
+                  "|" + "---|" * (2 + len(phases))]
+        for circuit in ("SPC", "DPC"):
+            lines.append(f"| *paper* | {circuit} | " + " | ".join(
+                f"{M.PAPER_TABLE4[circuit][p][0]:.1f} / {M.PAPER_TABLE4[circuit][p][1]:.1f}" for p in phases) + " |")
+        for spec, env_id, tab in t4:
+            lines.append(f"| {spec} | {env_id} | " + " | ".join(f"{tab[p][0]:.1f} / {tab[p][1]:.1f}" for p in phases) + " |")
+        lines.append("")
+    lines += [f"Plots (paper profile, Fig. 11/12 style): `plots/<env>_<agent>.png`. Wall time {board['wall_s']:.0f} s.", ""]
+    return "\n".join(lines)

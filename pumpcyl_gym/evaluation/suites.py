@@ -1,0 +1,100 @@
+"""The leaderboard suites, all seeded and fixed, and the episode runner behind ``evaluate.py``.
+
+- ``paper``: the paper's position profile (Sec. 4), nominal parameters, no payload;
+- ``random``: 20 episodes of randomised references, loads and parameters on ``EVALUATION_SEEDS``;
+- ``robust``: parameters shifted outside the randomisation (training) ranges: low volumetric
+  efficiency, more undissolved air, a heavy payload, and all three together; each on the paper
+  profile and on one random reference from ``ROBUST_SEEDS``; nothing else randomised.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from . import metrics as M
+from .seeds import EVALUATION_SEEDS, ROBUST_SEEDS
+
+ENV_IDS = ("SPC-v0", "DPC-v0")
+SUITES = ("paper", "random", "robust")
+
+# Out-of-range conditions of the robust suite. The environment's randomisation keeps
+# volumetric efficiency, air fraction and payload inside narrower ranges (see pumpcyl_gym.envs);
+# these values lie beyond them on the adverse side.
+ROBUST_CASES = {
+    "low-eta": ({"pump.volumetric_efficiency": 0.85}, 0.0),
+    "air": ({"oil.air_fraction": 0.05}, 0.0),
+    "heavy": ({}, 150.0),
+    "combined": ({"pump.volumetric_efficiency": 0.85, "oil.air_fraction": 0.05}, 150.0),
+}
+QUICK_RANDOM_EPISODES = 2
+
+
+@dataclass(frozen=True)
+class EpisodeSpec:
+    """One episode: where it belongs, how to build the env, and how to reset it."""
+    suite: str
+    label: str
+    seed: int
+    options: dict = field(default_factory=dict)
+    params: dict = field(default_factory=dict)  # env constructor ``params`` overrides
+
+    def env_key(self, env_id: str) -> tuple:
+        return (env_id, tuple(sorted(self.params.items())))
+
+
+def suite_episodes(suite: str, quick: bool = False) -> list[EpisodeSpec]:
+    """The fixed list of episodes of a suite (``quick``: the reduced CI version)."""
+    if suite == "paper":
+        return [EpisodeSpec("paper", "paper", EVALUATION_SEEDS[0],
+                            {"reference": "paper", "payload_kg": 0.0, "randomize": False})]
+    if suite == "random":
+        seeds = EVALUATION_SEEDS[:QUICK_RANDOM_EPISODES] if quick else EVALUATION_SEEDS
+        return [EpisodeSpec("random", f"random-{s}", s, {"reference": "random", "randomize": True}) for s in seeds]
+    if suite == "robust":
+        out = []
+        cases = {"combined": ROBUST_CASES["combined"]} if quick else ROBUST_CASES
+        for i, (name, (params, payload)) in enumerate(cases.items()):
+            refs = ("paper",) if quick else ("paper", "random")
+            for ref in refs:
+                out.append(EpisodeSpec("robust", f"{name}-{ref}", ROBUST_SEEDS[i],
+                                       {"reference": ref, "payload_kg": payload, "randomize": False}, dict(params)))
+        return out
+    raise ValueError(f"unknown suite {suite!r}; known: {SUITES}")
+
+
+_ENV_CACHE: dict = {}
+
+
+def get_env(env_id: str, params: dict | None = None, **kwargs):
+    """A cached environment per (id, parameter overrides) in this process."""
+    import gymnasium as gym
+    import pumpcyl_gym  # noqa: F401  (registers the ids)
+
+    key = (env_id, tuple(sorted((params or {}).items())), tuple(sorted(kwargs.items())))
+    if key not in _ENV_CACHE:
+        _ENV_CACHE[key] = gym.make(env_id, params=dict(params or {}), **kwargs)
+    return _ENV_CACHE[key]
+
+
+def run_spec(env_id: str, agent_spec: str, ep: EpisodeSpec, keep_traj: bool = False) -> dict:
+    """Run one episode; returns its metrics (plus Table 4 for the paper profile, and the trajectory
+    when ``keep_traj``)."""
+    import agents
+
+    env = get_env(env_id, ep.params)
+    agent = agents.make_agent(agent_spec, env)
+    traj = M.run_episode(env, agent, ep.seed, dict(ep.options))
+    out = {"env": env_id, "agent": agent_spec, "suite": ep.suite, "label": ep.label, "seed": ep.seed,
+           "metrics": M.episode_metrics(traj)}
+    if ep.options.get("reference") == "paper":
+        out["table4"] = M.phase_table(traj)
+    if keep_traj:
+        out["traj"] = traj
+    return out
+
+
+def evaluate_agent(env_id: str, agent_spec: str, suite: str, quick: bool = False, keep_traj: bool = False) -> dict:
+    """Run a whole suite for one agent and env in this process: per-episode results and summary."""
+    results = [run_spec(env_id, agent_spec, ep, keep_traj) for ep in suite_episodes(suite, quick)]
+    return {"env": env_id, "agent": agent_spec, "suite": suite, "episodes": results,
+            "summary": M.aggregate([r["metrics"] for r in results])}
