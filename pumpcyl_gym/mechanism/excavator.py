@@ -186,11 +186,11 @@ class ExcavatorArm:
         """Inertia (kg) and gravity + disturbance force (N, + pushes out) of the arm reduced to the rod.
 
         The arm and the locked bucket rotate as one rigid body about the boom tip T:
-        m_eff = I_T / (dL/dθ)², F = τ_T / (dL/dθ) (virtual work), τ_T the torque of gravity and of
-        the disturbance about T.
+        m_eff = I_T / (dL/dθ)², F = τ_T / (dL/dθ) − ½·(dm_eff/dx)·v² (virtual work and Lagrange's
+        equation), τ_T the torque of gravity and of the disturbance about T.
         """
         arm, bucket = self.arm, self.bucket
-        (tx, ty), _, _, _, dl = self._pins()
+        (tx, ty), c, r, _, dl = self._pins()
         inertia = 0.0
         torque = 0.0
         for body in (arm, bucket):
@@ -202,7 +202,17 @@ class ExcavatorArm:
         if self.disturbance_force:
             tip = self._world(bucket, self.tip_local)
             torque += (tip[0] - tx) * self.disturbance_force
-        return inertia / (dl * dl), torque / dl
+        # Lagrange: m(x)·ẍ + ½·m'(x)·ẋ² = F, with m' from dL/dθ at θ ± ε (rigid rotation of the lever)
+        m_eff = inertia / (dl * dl)
+        eps = 1e-4
+        rx, ry = r[0] - tx, r[1] - ty
+        dls = []
+        for sgn in (-1.0, 1.0):
+            cs, sn = math.cos(sgn * eps), math.sin(sgn * eps)
+            qx, qy = tx + cs * rx - sn * ry - c[0], ty + sn * rx + cs * ry - c[1]
+            dls.append((-(cs * ry + sn * rx) * qx + (cs * rx - sn * ry) * qy) / math.hypot(qx, qy))
+        dm_dx = -2.0 * inertia * (dls[1] - dls[0]) / (2 * eps) / dl ** 4
+        return m_eff, torque / dl - 0.5 * dm_dx * v * v
 
     def advance(self, force: float, dt: float, x: float, v: float):
         """Step pymunk for dt with the rod force (N, + pushes out) between the pins; return (x, v).

@@ -1,0 +1,41 @@
+"""Shared helpers for the physics tests."""
+import numpy as np
+import pytest
+
+
+def ff_p_controller(env_unwrapped, gain_rpm_per_mm=50.0):
+    """A plain speed-feedforward + proportional position loop used by the physics tests.
+
+    Not the paper's controller (that is agents/td-ff-pid); just a fixed, reproducible driver.
+    """
+    u = env_unwrapped
+    area = u.params.area_a
+    disp = u.params.pump.displacement_spc if u.circuit == "SPC" else u.params.pump.displacement_dpc_a
+
+    def act(info):
+        rpm = info["v_ref"] * area / disp * 60.0 + gain_rpm_per_mm * (info["x_ref"] - info["x"]) * 1e3
+        return np.array([np.clip(rpm / u.max_motor_speed_rpm, -1, 1)], dtype=np.float32)
+    return act
+
+
+def run_closed_loop(env, seed=0, options=None, record=("x", "v", "p_A", "p_B", "p_acc", "quadrant")):
+    """Run one episode with ff_p_controller; returns dict of arrays of the recorded info keys."""
+    obs, info = env.reset(seed=seed, options=options)
+    act = ff_p_controller(env.unwrapped)
+    out = {k: [info[k]] for k in record}
+    done = False
+    while not done:
+        obs, r, term, trunc, info = env.step(act(info))
+        for k in record:
+            out[k].append(info[k])
+        done = term or trunc
+    out = {k: np.asarray(v) for k, v in out.items()}
+    out["final_info"] = info
+    return out
+
+
+@pytest.fixture(scope="session")
+def make():
+    import gymnasium as gym
+    import pumpcyl_gym  # noqa: F401
+    return gym.make

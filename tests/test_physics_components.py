@@ -1,0 +1,90 @@
+"""Component-level physics: bulk modulus limits (Eq. 20), orifice and valve laws, accumulator, servo."""
+import math
+
+import numpy as np
+import pytest
+
+from pumpcyl_gym.components import accumulator, oil, pump, servo, valves
+from pumpcyl_gym.params import make_params
+
+BF, P0, N = 1.5e9, 101325.0, 1.4
+
+
+def test_bulk_modulus_without_air_is_the_oil_modulus():
+    for p in (1e5, 1e6, 1e7, 3e7):
+        assert oil.bulk_modulus(p, BF, 0.0, P0, N) == pytest.approx(BF, rel=1e-12)
+
+
+def test_bulk_modulus_rises_toward_oil_modulus_with_pressure():
+    ps = np.geomspace(2e4, 4e7, 60)
+    b = np.array([oil.bulk_modulus(p, BF, 0.01, P0, N) for p in ps])
+    assert np.all(np.diff(b) > 0)
+    assert b[-1] == pytest.approx(BF, rel=0.03)
+    assert b[0] < 0.01 * BF
+
+
+def test_bulk_modulus_is_minus_v_dp_dv_of_the_volume_law():
+    """B(p) must equal −V·dp/dV of the mixture volume law it was derived from."""
+    for x0 in (0.001, 0.01, 0.1):
+        for p in (5e4, 1e6, 2e7):
+            dp = p * 1e-6
+            v = oil.relative_volume(p, BF, x0, P0, N)
+            dv = oil.relative_volume(p + dp, BF, x0, P0, N) - oil.relative_volume(p - dp, BF, x0, P0, N)
+            assert oil.bulk_modulus(p, BF, x0, P0, N) == pytest.approx(-v * 2 * dp / dv, rel=1e-5)
+
+
+def test_orifice_matches_eq27_above_laminar_transition_and_is_odd():
+    cq, a, rho, dptr = 0.7, 5e-5, 860.0, 5e3
+    for dp in (1e5, 1e6, 1e7):
+        q = valves.orifice_flow(cq, a, 1.0, dp, rho, dptr)
+        assert q == pytest.approx(cq * a * math.sqrt(2 * dp / rho), rel=2e-3)
+        assert valves.orifice_flow(cq, a, 1.0, -dp, rho, dptr) == -q
+    assert valves.orifice_flow(cq, a, 1.0, 0.0, rho, dptr) == 0.0
+
+
+def test_check_valve_opening_eq28():
+    crack, full, ratio = 0.3e5, 1.5e5, 3.0
+    # normal flow: closed below cracking, fully open at the full-open pressure difference
+    assert valves.check_opening_target(1.2e6, 1.2e6 - 0.2e5, 0.0, ratio, crack, full) == 0.0
+    assert valves.check_opening_target(1.2e6, 1.2e6 - 1.5e5, 0.0, ratio, crack, full) == 1.0
+    assert valves.check_opening_target(1.2e6, 1.2e6 - 0.9e5, 0.0, ratio, crack, full) == pytest.approx(0.5)
+    # reverse flow (outlet above inlet) only with pilot pressure: 3 × (p_pilot − p_in) > Δp_reverse + crack
+    p_in, p_out = 1.0e6, 5.0e6
+    assert valves.check_opening_target(p_in, p_out, 1.0e6, ratio, crack, full) == 0.0
+    assert valves.check_opening_target(p_in, p_out, 3.0e6, ratio, crack, full) == 1.0
+    # a plain check valve (pilot ratio 0) never opens against the flow
+    assert valves.check_opening_target(p_in, p_out, 1e8, 0.0, crack, full) == 0.0
+
+
+def test_accumulator_adiabatic_law_and_stops():
+    p0, v0, n, r = 6e5, 0.7e-3, 1.4, 8.0
+    assert accumulator.gas_volume(5e5, p0, v0, n, r) == v0           # diaphragm on the oil-side stop
+    p = 1.5e6
+    vg = accumulator.gas_volume(p, p0, v0, n, r)
+    assert p * vg ** n == pytest.approx(p0 * v0 ** n, rel=1e-12)     # Eq. 29
+    assert accumulator.gas_volume(1e9, p0, v0, n, r) == pytest.approx(v0 / r)  # gas-side stop
+    # compliance is -dVg/dp
+    dp = 10.0
+    c = (accumulator.gas_volume(p - dp, p0, v0, n, r) - accumulator.gas_volume(p + dp, p0, v0, n, r)) / (2 * dp)
+    assert accumulator.gas_compliance(p, p0, v0, n, r) == pytest.approx(c, rel=1e-6)
+
+
+def test_pump_flow_and_torque_eq21_23():
+    params = make_params()
+    v_rev = 11.3e-6
+    k = params.leakage_coefficient(v_rev)
+    w = params.pump.rated_speed
+    q = pump.delivered_flow(w, v_rev / (2 * math.pi), k, 0.0, params.pump.rated_pressure)
+    assert q / (w * v_rev / (2 * math.pi)) == pytest.approx(params.pump.volumetric_efficiency)
+    t = pump.shaft_torque(w, v_rev / (2 * math.pi), 1e7, 0.3, 1.5e-7, 1.0)
+    assert t == pytest.approx(v_rev / (2 * math.pi) * 1e7 + (0.3 + 1.5) * math.tanh(w), rel=1e-12)
+    # friction always opposes rotation
+    assert pump.friction_torque(-w, 1e7, 0.3, 1.5e-7, 1.0) < 0 < pump.friction_torque(w, 1e7, 0.3, 1.5e-7, 1.0)
+
+
+def test_servo_eq19_and_drive_eq32():
+    wv, zeta = 120 * math.pi, 0.7
+    assert servo.speed_loop_accel(100.0, 0.0, 100.0, wv, zeta) == 0.0
+    assert servo.speed_loop_accel(0.0, 0.0, 1.0, wv, zeta) == pytest.approx(wv ** 2)
+    assert servo.electric_power(950.0, 0.95) == pytest.approx(1000.0)
+    assert servo.electric_power(-1000.0, 0.95) == pytest.approx(-950.0)
