@@ -17,8 +17,11 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 from dataclasses import dataclass, field
 from typing import Any, Mapping
+
+import numpy as np
 
 P_ATM = 101_325.0  # Pa, standard atmosphere (reference for gauge values below)
 BAR = 1.0e5  # Pa
@@ -257,15 +260,32 @@ class ModelParams:
                 for s in SECTIONS for f in dataclasses.fields(SECTIONS[s])}
 
 
+def _is_real(value: Any) -> bool:
+    """A real number: Python or NumPy int/float (np.float32, np.int64, ...), not bool or complex."""
+    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+
+
+def _plain(value: Any) -> Any:
+    """NumPy scalars (also inside tuples) as plain Python numbers, everything else unchanged."""
+    if isinstance(value, tuple):
+        return tuple(_plain(v) for v in value)
+    if isinstance(value, np.generic) and _is_real(value):
+        return value.item()
+    return value
+
+
 def _validate_section(name: str, section: Any) -> None:
     for f in dataclasses.fields(section):
         value = getattr(section, f.name)
         md = f.metadata
-        if isinstance(value, tuple):
-            if not all(isinstance(x, (int, float)) and math.isfinite(x) for x in value):
-                raise ParameterError(f"{name}.{f.name} = {value!r} must be a tuple of finite numbers")
+        if isinstance(f.default, tuple) or isinstance(value, tuple):
+            n = len(f.default) if isinstance(f.default, tuple) else 0
+            if not (isinstance(value, tuple) and len(value) == n
+                    and all(_is_real(x) and math.isfinite(x) for x in value)):
+                what = f"a tuple of {n} finite numbers" if n else "a single number"
+                raise ParameterError(f"{name}.{f.name} = {value!r} must be {what}")
             continue
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
+        if not _is_real(value):
             raise ParameterError(f"{name}.{f.name} = {value!r} is not a number")
         if not math.isfinite(value):
             raise ParameterError(f"{name}.{f.name} = {value!r} is not finite")
@@ -307,9 +327,11 @@ def make_params(overrides: Mapping[str, Any] | "ModelParams" | None = None, *,
         names = {f.name for f in dataclasses.fields(SECTIONS[section])}
         if fname not in names:
             raise ParameterError(f"unknown parameter {key!r}: {section} has {sorted(names)}")
+        if isinstance(value, np.ndarray):
+            value = value.tolist()
         if isinstance(value, list):
             value = tuple(value)
-        per_section.setdefault(section, {})[fname] = value
+        per_section.setdefault(section, {})[fname] = _plain(value)
     sections = {s: dataclasses.replace(getattr(base, s), **per_section.get(s, {})) for s in SECTIONS}
     return ModelParams(**sections)
 

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+import numbers
 from typing import Any
 
 import gymnasium as gym
@@ -10,10 +11,10 @@ from gymnasium import spaces
 
 from ..circuits import layout as L
 from ..mechanism import Bench, ExcavatorArm
-from ..params import ModelParams, make_params
+from ..params import ModelParams, ParameterError, make_params
 from ..system import PumpCylinderSystem
 from . import randomization
-from .references import sample_reference
+from .references import KINDS as REFERENCE_KINDS, sample_reference
 
 # observation scales (physical value / scale is about unit range)
 V_SCALE = 0.3        # m/s, near the top speed of the cylinder
@@ -26,6 +27,17 @@ REWARD_ERROR_SCALE = 0.01   # m: an error of 10 mm costs 1 per step at tracking 
 REWARD_POWER_SCALE = 1.0e3  # W: a net electric draw of 1 kW costs 1 per step at energy weight 1
 STANDSTILL_SPEED = 1.0e-3   # m/s, |v| below it is quadrant 0
 OPTION_KEYS = ("reference", "payload_kg", "randomize")
+
+
+def _is_real(value) -> bool:
+    """A real number (Python or NumPy int/float), not a bool."""
+    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+
+
+def _check_flag(name: str, value) -> bool:
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name} = {value!r} must be True or False")
+    return bool(value)
 
 
 class PumpCylinderEnv(gym.Env):
@@ -42,20 +54,21 @@ class PumpCylinderEnv(gym.Env):
     a non-numeric action raise ``ValueError``.
 
     ## Observation Space
-    ``Box(-inf, inf, (9 + len(preview_horizon),), float32)``, what a real controller can measure:
+    ``Box(low, high, (9 + len(preview_horizon),), float32)``, what a real controller can measure; the
+    bounds (column "range") lie far outside normal operation and the observation is clipped to them:
 
-    | idx | observation | scale |
-    |-----|-------------|-------|
-    | 0 | rod position x (0 = fully retracted) | / stroke (0.4 m) |
-    | 1 | rod velocity v | / 0.3 m/s |
-    | 2 | chamber A pressure, absolute | / 25 MPa |
-    | 3 | chamber B pressure, absolute | / 25 MPa |
-    | 4 | accumulator pressure, absolute | / 2 MPa |
-    | 5 | motor speed | / max motor speed |
-    | 6 | reference x_ref | / stroke |
-    | 7 | reference velocity v_ref | / 0.3 m/s |
-    | 8.. | preview x_ref(t+τ) − x_ref(t) for each τ in ``preview_horizon`` | / 0.05 m |
-    | last | tracking error x_ref − x | / 0.01 m |
+    | idx | observation | scale | range |
+    |-----|-------------|-------|-------|
+    | 0 | rod position x (0 = fully retracted) | / stroke (0.4 m) | -0.1..1.1 |
+    | 1 | rod velocity v | / 0.3 m/s | ±20 |
+    | 2 | chamber A pressure, absolute | / 25 MPa | 0..2 |
+    | 3 | chamber B pressure, absolute | / 25 MPa | 0..2 |
+    | 4 | accumulator pressure, absolute | / 2 MPa | 0..15 |
+    | 5 | motor speed | / max motor speed | ±1.5 |
+    | 6 | reference x_ref | / stroke | 0..1 |
+    | 7 | reference velocity v_ref | / 0.3 m/s | ±200 |
+    | 8.. | preview x_ref(t+τ) − x_ref(t) for each τ in ``preview_horizon`` | / 0.05 m | ±10 |
+    | last | tracking error x_ref − x | / 0.01 m | ±50 |
 
     ## Rewards
     ``r = −w_track·((x_ref − x)/10 mm)² − w_energy·(E_in − E_out)/(1 kW·dt)`` per step, with the
@@ -98,12 +111,11 @@ class PumpCylinderEnv(gym.Env):
                  reward_energy_weight: float = 0.1, render_mode: str | None = None):
         for name, value in (("control_frequency", control_frequency), ("episode_seconds", episode_seconds),
                             ("max_motor_speed_rpm", max_motor_speed_rpm)):
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
-                    or value <= 0:
+            if not _is_real(value) or not math.isfinite(value) or value <= 0:
                 raise ValueError(f"{name} = {value!r} must be a positive finite number")
         for name, value in (("reward_tracking_weight", reward_tracking_weight),
                             ("reward_energy_weight", reward_energy_weight)):
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            if not _is_real(value) or not math.isfinite(value):
                 raise ValueError(f"{name} = {value!r} must be a finite number")
         if mechanism not in ("excavator", "bench"):
             raise ValueError(f"mechanism = {mechanism!r} must be 'excavator' or 'bench'")
@@ -111,9 +123,13 @@ class PumpCylinderEnv(gym.Env):
             raise ValueError("external_force is only used with mechanism='bench'")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode = {render_mode!r} must be one of {self.metadata['render_modes']}")
-        preview = tuple(float(tau) for tau in preview_horizon)
-        if any(not math.isfinite(tau) or tau < 0 for tau in preview):
+        try:
+            preview = tuple(preview_horizon)
+        except TypeError:
+            raise ValueError(f"preview_horizon = {preview_horizon!r} must be a sequence of seconds") from None
+        if not all(_is_real(tau) and math.isfinite(tau) and tau >= 0 for tau in preview):
             raise ValueError(f"preview_horizon = {preview_horizon!r} must hold non-negative seconds")
+        preview = tuple(float(tau) for tau in preview)
         self.circuit = circuit
         self.control_frequency = float(control_frequency)
         self.dt = 1.0 / self.control_frequency
@@ -124,7 +140,10 @@ class PumpCylinderEnv(gym.Env):
         self.mechanism_name = mechanism
         self.base_params = make_params(params)
         self.params = self.base_params
-        self.randomize = bool(randomize)
+        self.randomize = _check_flag("randomize", randomize)
+        if isinstance(reference, str) and reference not in REFERENCE_KINDS:
+            raise ValueError(f"unknown reference {reference!r}: use one of {REFERENCE_KINDS}, a callable "
+                             f"t -> x_ref (m) or an array sampled at the agent step")
         self.default_reference = reference
         self.preview_horizon = preview
         self.reward_tracking_weight = float(reward_tracking_weight)
@@ -135,8 +154,10 @@ class PumpCylinderEnv(gym.Env):
         self.system = PumpCylinderSystem(circuit, self.base_params, self.mechanism)
 
         self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
-        n_obs = 9 + len(preview)
-        self.observation_space = spaces.Box(-np.inf, np.inf, (n_obs,), np.float32)
+        n_pre = len(preview)
+        low = np.array([-0.1, -20, 0, 0, 0, -1.5, 0, -200] + [-10] * n_pre + [-50], dtype=np.float32)
+        self.observation_space = spaces.Box(low, -low + np.array([1.1 - 0.1, 0, 2, 2, 15, 0, 1, 0] + [0] * n_pre
+                                                                 + [0], dtype=np.float32), dtype=np.float32)
         self._renderer = None
         self._k = 0
         self._x_ref = None
@@ -154,12 +175,11 @@ class PumpCylinderEnv(gym.Env):
         unknown = set(options) - set(OPTION_KEYS)
         if unknown:
             raise ValueError(f"unknown reset option(s) {sorted(unknown)}: valid options are {OPTION_KEYS}")
-        randomize = bool(options.get("randomize", self.randomize))
+        randomize = _check_flag('options["randomize"]', options.get("randomize", self.randomize))
         rng = self.np_random
         draw = randomization.draw(rng, self.episode_seconds) if randomize else {}
         payload = options.get("payload_kg", draw.get("payload_kg", self.base_params.excavator.payload_mass))
-        if isinstance(payload, bool) or not isinstance(payload, (int, float, np.floating, np.integer)) \
-                or not math.isfinite(payload) or payload < 0:
+        if not _is_real(payload) or not math.isfinite(payload) or payload < 0:
             raise ValueError(f"payload_kg = {payload!r} must be a finite mass >= 0 kg")
         payload = float(payload)
         params = self.base_params
@@ -183,7 +203,10 @@ class PumpCylinderEnv(gym.Env):
         if self.mechanism_name == "excavator":
             mech_opts.update(payload_kg=payload, boom_angle=draw.get("boom_angle"),
                              bucket_angle=draw.get("bucket_angle"))
-        self.system.reset(float(x_ref[0]), **mech_opts)
+        try:
+            self.system.reset(float(x_ref[0]), **mech_opts)
+        except ParameterError as exc:
+            raise ParameterError(f"payload_kg = {payload!r} at x0 = {x_ref[0]:.4f} m: {exc}") from None
         self._k = 0
         self._cmd = 0.0
         self.episode_info = {"randomized": randomize, "payload_kg": payload,
@@ -214,9 +237,17 @@ class PumpCylinderEnv(gym.Env):
 
     def _check_action(self, action) -> float:
         try:
-            a = np.asarray(action, dtype=np.float64)
+            raw = np.asarray(action)
+            if raw.dtype.kind == "O" and all(_is_real(v) for v in raw.flat):
+                raw = raw.astype(np.float64)  # e.g. a Python int beyond int64
+        except OverflowError:
+            raise ValueError(f"action {action!r} does not fit a float64") from None
         except (TypeError, ValueError):
-            raise ValueError(f"action {action!r} is not numeric: expected an array of shape (1,)") from None
+            raise ValueError(f"action {action!r} is not numeric: expected a real array of shape (1,)") from None
+        if raw.dtype.kind not in "iuf":
+            raise ValueError(f"action {action!r} (dtype {raw.dtype}) is not numeric: expected a real array "
+                             f"of shape (1,)")
+        a = raw.astype(np.float64)
         if a.shape != (1,):
             raise ValueError(f"action {action!r} has shape {a.shape}: expected shape (1,)")
         if not np.isfinite(a[0]):
@@ -261,7 +292,7 @@ class PumpCylinderEnv(gym.Env):
                info["p_acc"] / PACC_SCALE, info["motor_speed"] / self.max_motor_speed,
                info["x_ref"] / stroke, info["v_ref"] / V_SCALE, *preview,
                (info["x_ref"] - info["x"]) / ERROR_SCALE]
-        return np.asarray(obs, dtype=np.float32)
+        return np.clip(np.asarray(obs, dtype=np.float32), self.observation_space.low, self.observation_space.high)
 
     # --- rendering ---------------------------------------------------------------------------------
     def render(self):

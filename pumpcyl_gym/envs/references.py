@@ -97,7 +97,14 @@ def sample_reference(spec, t_grid: np.ndarray, stroke: float, rng: np.random.Gen
             raise ValueError(f"unknown reference {spec!r}: use one of {KINDS}, a callable t -> x_ref (m) "
                              f"or an array sampled at the agent step")
     elif callable(spec):
-        x = np.array([float(spec(float(tk))) for tk in t_grid])
+        x = np.empty_like(t_grid)
+        for k, tk in enumerate(t_grid):
+            value = spec(float(tk))
+            try:
+                x[k] = float(value)
+            except (TypeError, ValueError):
+                raise ValueError(f"the reference callable returned {value!r} at t = {tk:g} s: it must return "
+                                 f"a position in m") from None
     else:
         try:
             arr = np.asarray(spec, dtype=float)
@@ -110,8 +117,10 @@ def sample_reference(spec, t_grid: np.ndarray, stroke: float, rng: np.random.Gen
         x[:n] = arr[:n]
         x[n:] = arr[-1]  # hold the last sample
     if not np.all(np.isfinite(x)):
-        raise ValueError("the reference contains NaN or inf")
+        k = int(np.flatnonzero(~np.isfinite(x))[0])
+        raise ValueError(f"the reference contains {float(x[k])!r} at sample {k} (t = {t_grid[k]:g} s)")
     if x.min() < 0.0 or x.max() > stroke:
-        raise ValueError(f"the reference leaves the stroke [0, {stroke}] m: it spans "
-                         f"[{x.min():.4f}, {x.max():.4f}] m")
+        k = int(np.flatnonzero((x < 0.0) | (x > stroke))[0])
+        raise ValueError(f"the reference leaves the stroke [0, {stroke}] m: x_ref = {float(x[k])!r} m at sample {k} "
+                         f"(t = {t_grid[k]:g} s); it spans [{x.min():.4f}, {x.max():.4f}] m")
     return x
