@@ -18,8 +18,9 @@ from __future__ import annotations
 import dataclasses
 import math
 import numbers
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -251,7 +252,7 @@ class ModelParams:
         q_theory = p.rated_speed * displacement_per_rev / (2 * math.pi)
         return (1.0 - p.volumetric_efficiency) * q_theory / p.rated_pressure
 
-    def replace(self, overrides: Mapping[str, Any]) -> "ModelParams":
+    def replace(self, overrides: Mapping[str, Any]) -> ModelParams:
         """A copy with dotted-name overrides, e.g. ``{"oil.air_fraction": 0.01}``."""
         return make_params(overrides, base=self)
 
@@ -298,7 +299,7 @@ def _validate_section(name: str, section: Any) -> None:
             raise ParameterError(f"{name}.{f.name} = {value!r} {md['unit']} must be {rel} {hi}")
 
 
-def make_params(overrides: Mapping[str, Any] | "ModelParams" | None = None, *,
+def make_params(overrides: Mapping[str, Any] | ModelParams | None = None, *,
                 base: ModelParams | None = None) -> ModelParams:
     """Build validated parameters from dotted-name overrides (``"section.field": value``).
 

@@ -15,7 +15,8 @@ import math
 
 import numpy as np
 
-from .circuits import CIRCUITS, integrator, layout as L, pack
+from .circuits import CIRCUITS, integrator, pack
+from .circuits import layout as L
 from .components import accumulator as acc
 from .params import ModelParams, ParameterError
 
@@ -77,9 +78,9 @@ class PumpCylinderSystem:
     def step(self, motor_speed_cmd: float, duration: float) -> int:
         """Advance by `duration` seconds with the motor speed command (rad/s) held. Returns clamps."""
         nm = self.params.numerics
-        n_mech = max(1, int(math.ceil(duration / nm.mechanism_step - 1e-9)))
+        n_mech = max(1, math.ceil(duration / nm.mechanism_step - 1e-9))
         dt_mech = duration / n_mech
-        n_sub = max(1, int(math.ceil(dt_mech / nm.integration_step - 1e-9)))
+        n_sub = max(1, math.ceil(dt_mech / nm.integration_step - 1e-9))
         h = dt_mech / n_sub
         y, u, mech, m_rod = self.y, self.u, self.mechanism, self.params.cylinder.piston_rod_mass
         clamps = 0

@@ -37,5 +37,6 @@ def run_closed_loop(env, seed=0, options=None, record=("x", "v", "p_A", "p_B", "
 @pytest.fixture(scope="session")
 def make():
     import gymnasium as gym
+
     import pumpcyl_gym  # noqa: F401
     return gym.make

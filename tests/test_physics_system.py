@@ -3,8 +3,8 @@ import math
 
 import numpy as np
 import pytest
-
 from conftest import ff_p_controller, run_closed_loop
+
 from pumpcyl_gym.circuits import layout as L
 from pumpcyl_gym.components import accumulator, oil
 
@@ -15,7 +15,7 @@ def _oil_at_reference(u):
     """Oil in the closed circuit expressed at the reference pressure (a mass measure), m³."""
     y, p = u.system.y, u.params
     o, a = p.oil, p.accumulator
-    rv = lambda pr: oil.relative_volume(pr, o.bulk_modulus, o.air_fraction, o.reference_pressure,  # noqa: E731
+    rv = lambda pr: oil.relative_volume(pr, o.bulk_modulus, o.air_fraction, o.reference_pressure,
                                         o.polytropic_index)
     va = p.cylinder.dead_volume_a + p.area_a * y[L.X]
     vb = p.cylinder.dead_volume_b + p.area_b * (p.cylinder.stroke - y[L.X])

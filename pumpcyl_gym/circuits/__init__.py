@@ -3,4 +3,4 @@
 Both circuits have the same three hydraulic nodes (chamber A, chamber B, accumulator) and the same
 state vector; they differ only in the branches between the nodes (``spc.py``, ``dpc.py``).
 """
-from .layout import SPC, DPC, CIRCUITS  # noqa: F401
+from .layout import CIRCUITS, DPC, SPC  # noqa: F401

@@ -136,8 +136,7 @@ def _ros2_stages(y, P, u, kind, h, W, perm, f0, f1, g1, yp, k1, k2, y_new):
         y_new[i] = y[i] + h * (1.5 * k1[i] + 0.5 * k2[i])
         # y_new − (linearly implicit Euler y + h·k1), scaled by the tolerance of state i
         e = abs(0.5 * h * (k1[i] + k2[i])) / (ATOL[i] + RTOL * abs(y[i]))
-        if e > err:
-            err = e
+        err = max(err, e)
     for i in (L.PA, L.PB, L.PACC):
         if y_new[i] < P[L.PCAV] and y[i] > P[L.PCAV]:
             err = max(err, 2.0)  # a step that jumps through the cavitation floor is rejected

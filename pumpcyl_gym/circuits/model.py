@@ -10,7 +10,8 @@
 from numba import njit
 
 from ..components import accumulator, cylinder, friction, oil, servo, valves
-from . import dpc, layout as L, spc
+from . import dpc, spc
+from . import layout as L
 
 
 @njit(cache=True)

@@ -16,7 +16,7 @@ def gas_volume(p, p0, v0, n, ratio):
         return v0
     vg = v0 * (p0 / p) ** (1.0 / n)
     vmin = v0 / ratio
-    return vg if vg > vmin else vmin
+    return max(vmin, vg)
 
 
 @njit(cache=True)

@@ -26,8 +26,8 @@ def end_stop_force(x, v, stroke, stiffness, damping):
     """
     if x < 0.0:
         f = -stiffness * x - damping * v
-        return f if f > 0.0 else 0.0
+        return max(0.0, f)
     if x > stroke:
         f = -stiffness * (x - stroke) - damping * v
-        return f if f < 0.0 else 0.0
+        return min(0.0, f)
     return 0.0

@@ -4,8 +4,9 @@
     F_fr = scale·(σ0·z + σ1·dz/dt + σ2·v)
 z is the mean bristle deflection (m); F_fr opposes motion (positive for v > 0).
 """
-from numba import njit
 import math
+
+from numba import njit
 
 
 @njit(cache=True)

@@ -13,8 +13,9 @@ sample that holds the volume V0 at the reference pressure p0, with air fraction 
 Limits (tested): X0 = 0 gives B = Bf exactly; B rises toward Bf as p grows; B → 0 as p → 0, so an
 air-laden volume never reaches zero absolute pressure.
 """
-from numba import njit
 import math
+
+from numba import njit
 
 
 @njit(cache=True)

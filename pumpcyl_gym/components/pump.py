@@ -4,8 +4,9 @@ Sign convention: a positive shaft speed moves oil from the `inlet` port to the `
 Leakage (internal and external lumped, Eq. 22) flows from the higher to the lower port pressure.
 Displacements enter per radian: V_rad = V_rev / (2π).
 """
-from numba import njit
 import math
+
+from numba import njit
 
 
 @njit(cache=True)

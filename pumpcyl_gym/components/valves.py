@@ -5,8 +5,9 @@ laminar transition pressure Δp_tr it is replaced by the smooth form
     q = Cq·A·x·sqrt(2/ρ) · Δp / (Δp² + Δp_tr²)^(1/4),
 which equals Eq. 27 for |Δp| ≫ Δp_tr.
 """
-from numba import njit
 import math
+
+from numba import njit
 
 
 @njit(cache=True)
@@ -28,8 +29,7 @@ def check_opening_target(p_in, p_out, p_pilot, pilot_ratio, p_crack, p_full):
     pilot_ratio = 0 gives a plain check valve.
     """
     pilot = p_pilot - p_in
-    if pilot < 0.0:
-        pilot = 0.0
+    pilot = max(pilot, 0.0)
     x = (pilot_ratio * pilot + (p_in - p_out) - p_crack) / (p_full - p_crack)
     if x < 0.0:
         return 0.0
@@ -54,6 +54,5 @@ def relief_flow(p, p_tank, p_crack, override, cq, area, rho, dp_transition):
     x = (p - p_crack) / override
     if x <= 0.0:
         return 0.0
-    if x > 1.0:
-        x = 1.0
+    x = min(x, 1.0)
     return orifice_flow(cq, area, x, p - p_tank, rho, dp_transition)

@@ -48,7 +48,7 @@ class SmoothPulse:
 
 def draw(rng, episode_seconds: float, ranges: RandomizationRanges = DEFAULT_RANGES) -> dict:
     """One draw of every randomised quantity."""
-    u = lambda r: float(rng.uniform(*r))  # noqa: E731
+    u = lambda r: float(rng.uniform(*r))
     return {
         "payload_kg": u(ranges.payload_kg),
         "boom_angle": u(ranges.boom_angle),

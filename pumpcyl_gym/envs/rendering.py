@@ -15,8 +15,8 @@ class Renderer:
     def __init__(self, env):
         import matplotlib
         matplotlib.use("Agg", force=False)
-        from matplotlib.figure import Figure
         from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
         self.env = env
         self.fig = Figure(figsize=(8, 4.5), dpi=80)
         self.canvas = FigureCanvasAgg(self.fig)

@@ -6,7 +6,7 @@ is sampled once per mechanism step (zero-order hold) at the step's start.
 from __future__ import annotations
 
 import math
-from typing import Callable, Optional
+from collections.abc import Callable
 
 ForceFn = Callable[[float, float, float], float]
 
@@ -14,7 +14,7 @@ ForceFn = Callable[[float, float, float], float]
 class Bench:
     name = "bench"
 
-    def __init__(self, mass: float, external_force: Optional[ForceFn] = None):
+    def __init__(self, mass: float, external_force: ForceFn | None = None):
         if external_force is not None and not callable(external_force):
             raise TypeError(f"external_force must be a callable (t, x, v) -> N, got {external_force!r}")
         self.mass = float(mass)

@@ -262,7 +262,7 @@ class ExcavatorArm:
 
     def geometry(self):
         """World points for drawing: boom foot, boom tip, bucket pivot, bucket tip, cylinder pins."""
-        w = lambda b, p: tuple(b.local_to_world(p))  # noqa: E731
+        w = lambda b, p: tuple(b.local_to_world(p))
         return {
             "kind": "excavator",
             "boom": [(0.0, 0.0), tuple(self.arm.position)],
