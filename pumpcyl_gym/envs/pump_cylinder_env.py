@@ -155,9 +155,10 @@ class PumpCylinderEnv(gym.Env):
 
         self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
         n_pre = len(preview)
+        # bounds far outside normal operation (see the observation table); observations are clipped
         low = np.array([-0.1, -20, 0, 0, 0, -1.5, 0, -200] + [-10] * n_pre + [-50], dtype=np.float32)
-        self.observation_space = spaces.Box(low, -low + np.array([1.1 - 0.1, 0, 2, 2, 15, 0, 1, 0] + [0] * n_pre
-                                                                 + [0], dtype=np.float32), dtype=np.float32)
+        high = np.array([1.1, 20, 2, 2, 15, 1.5, 1, 200] + [10] * n_pre + [50], dtype=np.float32)
+        self.observation_space = spaces.Box(low, high, dtype=np.float32)
         self._renderer = None
         self._k = 0
         self._x_ref = None
