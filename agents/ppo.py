@@ -1,32 +1,157 @@
-"""Hook for saved Stable-Baselines3 PPO policies: ``agents.make_agent("ppo:PATH", env)``.
+"""Saved Stable-Baselines3 PPO policies behind the agent interface: ``agents.make_agent("ppo:PATH", env)``.
 
-The training issue fills in the loading (SB3 PPO zip plus VecNormalize statistics). Until then this
-module checks the path and raises a clear error.
+``PATH`` is a policy folder written by ``train.py`` (``model.zip``, ``vecnormalize.pkl``, ``config.yaml``
+and, for a residual policy, ``base_agent.json``) or the ``.zip`` itself (the other files are looked up
+next to it). A relative path that does not exist from the working directory is tried from the
+repository root, so ``ppo:baselines/ppo_dpc`` works from anywhere.
+
+The agent reproduces exactly what the policy saw in training:
+- observation normalisation with the saved VecNormalize statistics (mean, variance, clip; no update);
+- for a residual policy (``config.yaml``: ``residual: true``), the same :class:`agents.residual.ResidualComposer`
+  as the training wrapper: the frozen base controller (``base_agent.json``, the td-ff-pid gains the policy
+  was trained on) is stepped once per ``act``, its extras are appended to the observation, and the action
+  is ``clip(a_base + scale · a_policy, -1, 1)``;
+- deterministic actions (the Gaussian mean), so the same observation gives the same action.
 """
 
 from __future__ import annotations
 
+import json
+import pickle
 from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+MODEL_FILE = "model.zip"
+VECNORM_FILE = "vecnormalize.pkl"
+CONFIG_FILE = "config.yaml"
+BASE_FILE = "base_agent.json"
+
+
+def resolve_policy_path(path) -> Path:
+    """The policy folder (or zip) for ``path``, trying the repository root for relative paths."""
+    p = Path(path).expanduser()
+    candidates = [p]
+    if not p.is_absolute():
+        candidates.append(ROOT / p)
+    for c in candidates:
+        for cand in (c, c.with_suffix(".zip") if c.suffix != ".zip" else c):
+            if cand.exists():
+                return cand
+    raise FileNotFoundError(f"PPO policy {str(path)!r} does not exist (spec 'ppo:PATH' needs a folder written "
+                            f"by train.py or a saved SB3 PPO .zip)")
+
+
+def policy_files(path) -> dict:
+    """``{"model", "vecnormalize", "config", "base"}`` paths of a saved policy (missing ones: None)."""
+    p = resolve_policy_path(path)
+    if p.is_dir():
+        d, model = p, p / MODEL_FILE
+        if not model.exists():
+            raise FileNotFoundError(f"PPO policy folder {str(p)!r} has no {MODEL_FILE}")
+    else:
+        d, model = p.parent, p
+    def opt(name):
+        q = d / name
+        return q if q.exists() else None
+    vec = opt(model.stem + "_" + VECNORM_FILE) or opt(VECNORM_FILE)
+    return {"model": model, "vecnormalize": vec, "config": opt(CONFIG_FILE), "base": opt(BASE_FILE)}
+
+
+def load_config(path) -> dict:
+    import yaml
+    with open(path) as f:
+        return yaml.safe_load(f) or {}
+
+
+class ObsNormalizer:
+    """VecNormalize's observation transform, frozen: ``clip((o − mean)/sqrt(var + eps), ±clip)``."""
+
+    def __init__(self, mean, var, clip_obs: float = 10.0, epsilon: float = 1e-8):
+        self.mean = np.asarray(mean, dtype=np.float64).copy()
+        self.var = np.asarray(var, dtype=np.float64).copy()
+        self.clip_obs = float(clip_obs)
+        self.epsilon = float(epsilon)
+
+    @classmethod
+    def from_vecnormalize(cls, vn) -> "ObsNormalizer | None":
+        if not getattr(vn, "norm_obs", True):
+            return None
+        return cls(vn.obs_rms.mean, vn.obs_rms.var, vn.clip_obs, vn.epsilon)
+
+    def __call__(self, obs) -> np.ndarray:
+        o = (np.asarray(obs, dtype=np.float64) - self.mean) / np.sqrt(self.var + self.epsilon)
+        return np.clip(o, -self.clip_obs, self.clip_obs).astype(np.float32)
 
 
 class PPOAgent:
-    """Wraps a trained policy behind ``reset()`` / ``act(obs, info)`` (observation only)."""
+    """A trained PPO policy (optionally residual on td-ff-pid) behind ``reset()`` / ``act(obs, info)``."""
 
-    def __init__(self, path: str, env):
-        self.path = Path(path)
-        self.name = f"ppo:{path}"
-        if not self.path.exists():
-            raise FileNotFoundError(f"PPO policy {str(self.path)!r} does not exist (spec 'ppo:PATH' needs "
-                                    f"a saved SB3 PPO .zip, e.g. from train.py)")
-        raise NotImplementedError("loading SB3 PPO policies is not implemented yet (training issue): "
-                                  f"found {str(self.path)!r} but agents/ppo.py has no loader")
+    def __init__(self, model, env, normalizer: ObsNormalizer | None = None, residual: dict | None = None,
+                 name: str = "ppo"):
+        from .residual import ResidualComposer
 
-    def reset(self) -> None:  # pragma: no cover - filled in by the training issue
+        self.model = model
+        self.name = name
+        self.normalizer = normalizer
+        self.residual = dict(residual) if residual else None
+        self.composer = (ResidualComposer(env, self.residual.get("base", "td-ff-pid"), self.residual["scale"])
+                         if self.residual else None)
+        n_env = int(np.prod(env.observation_space.shape))
+        n_expected = n_env + (self.composer.extra.size if self.composer else 0)
+        n_policy = int(np.prod(model.observation_space.shape))
+        if n_policy != n_expected:
+            raise ValueError(f"policy {name!r} expects {n_policy} observations but this env gives {n_expected} "
+                             f"(trained with other env kwargs or residual setting?)")
+
+    def reset(self) -> None:
+        if self.composer is not None:
+            self.composer.reset()
+
+    def policy_obs(self, obs, info) -> np.ndarray:
+        o = self.composer.observe(obs, info) if self.composer is not None else np.asarray(obs, dtype=np.float32)
+        return self.normalizer(o) if self.normalizer is not None else o
+
+    def act(self, obs, info) -> np.ndarray:
+        o = self.policy_obs(obs, info)
+        a, _ = self.model.predict(o, deterministic=True)
+        a = np.asarray(a, dtype=np.float32).reshape(1)
+        if self.composer is not None:
+            return self.composer.compose(a)
+        return np.clip(a, -1.0, 1.0).astype(np.float32)
+
+
+def set_torch_threads(n: int = 1) -> None:
+    try:
+        import torch
+        if torch.get_num_threads() != n:
+            torch.set_num_threads(n)
+    except Exception:  # pragma: no cover - torch is an optional dependency
         pass
-
-    def act(self, obs, info):  # pragma: no cover
-        raise NotImplementedError
 
 
 def load_ppo_agent(path: str, env) -> PPOAgent:
-    return PPOAgent(path, env)
+    """Load a policy saved by ``train.py`` for ``env`` (see the module docstring)."""
+    files = policy_files(path)
+    set_torch_threads(1)
+    from stable_baselines3 import PPO
+
+    cfg = load_config(files["config"]) if files["config"] else {}
+    trained_on = cfg.get("env")
+    circuit = env.unwrapped.circuit
+    if trained_on and not str(trained_on).upper().startswith(circuit):
+        raise ValueError(f"PPO policy {path!r} was trained on {trained_on}, not on a {circuit} env")
+    model = PPO.load(str(files["model"]), device="cpu")
+    normalizer = None
+    if files["vecnormalize"] is not None:
+        with open(files["vecnormalize"], "rb") as f:
+            normalizer = ObsNormalizer.from_vecnormalize(pickle.load(f))
+    residual = None
+    if cfg.get("residual"):
+        base = cfg.get("residual_base", "td-ff-pid")
+        if files["base"] is not None:
+            with open(files["base"]) as f:
+                base = json.load(f)
+        residual = {"base": base, "scale": float(cfg.get("residual_scale", 0.25))}
+    return PPOAgent(model, env, normalizer, residual, name=f"ppo:{path}")

@@ -1,0 +1,210 @@
+"""train.py and PPO policies: smoke trainings (a few thousand steps) on both envs, loading through
+agents.make_agent("ppo:PATH"), determinism, repeatability, config handling, and the residual composition
+(a zero residual reproduces td-ff-pid exactly)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+pytest.importorskip("stable_baselines3")
+torch = pytest.importorskip("torch")
+torch.set_num_threads(1)
+
+import pumpcyl_gym  # noqa: E402,F401
+import agents  # noqa: E402
+import train  # noqa: E402
+from agents.residual import ResidualWrapper  # noqa: E402
+from pumpcyl_gym.evaluation import metrics as M  # noqa: E402
+from pumpcyl_gym.evaluation.seeds import EVALUATION_SEEDS, TRAINING_SEEDS, VALIDATION_SEEDS  # noqa: E402
+
+RANDOM = {"reference": "random", "randomize": True}
+SEED = VALIDATION_SEEDS[-1]
+
+
+def smoke_cfg(tmp_path, env_id, residual=False, steps=2048, **extra):
+    """A tiny training: 2 envs, short episodes, one evaluation of one short episode."""
+    args = train.build_parser().parse_args([])
+    cfg = train.make_config(args)
+    cfg.update(env=env_id, total_timesteps=steps, n_envs=2, seed=7, residual=residual, eval_freq=steps,
+               eval_episodes=1, checkpoint_freq=steps, progress_bar=False, tensorboard=False,
+               out=str(tmp_path / f"{env_id}_{'res' if residual else 'ppo'}"))
+    cfg["env_kwargs"] = {"reference": "random", "randomize": True, "episode_seconds": 1.0}
+    cfg["ppo"].update(n_steps=512, batch_size=256, n_epochs=2)
+    cfg.update(extra)
+    return cfg
+
+
+def rollout_actions(env, agent, seed, n=None):
+    obs, info = env.reset(seed=seed, options=dict(RANDOM))
+    agent.reset()
+    acts, done = [], False
+    while not done and (n is None or len(acts) < n):
+        a = agent.act(obs, info)
+        acts.append(float(a[0]))
+        obs, _, te, tu, info = env.step(a)
+        done = te or tu
+    return np.array(acts)
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    """One smoke run per env (pure PPO) and one residual run on DPC, shared by the tests below."""
+    tmp = tmp_path_factory.mktemp("train")
+    out = {}
+    for env_id in ("SPC-v0", "DPC-v0"):
+        out[env_id] = train.train(smoke_cfg(tmp, env_id), ["train.py", "--test"])
+    out["residual"] = train.train(smoke_cfg(tmp, "DPC-v0", residual=True), ["train.py", "--test"])
+    return out
+
+
+@pytest.mark.parametrize("env_id", ["SPC-v0", "DPC-v0"])
+def test_smoke_training_writes_a_loadable_deterministic_policy(trained, env_id):
+    out = trained[env_id]
+    for name in ("model.zip", "vecnormalize.pkl", "config.yaml", "COMMAND.txt", "eval.csv", "best/model.zip",
+                 "final/model.zip", "checkpoints"):
+        assert (out / name).exists(), name
+    assert "python train.py" in (out / "COMMAND.txt").read_text()
+    env = gym.make(env_id)  # the leaderboard's env: default kwargs, 10 s episodes
+    agent = agents.make_agent(f"ppo:{out}", env)
+    assert agent.normalizer is not None  # VecNormalize statistics came with the model
+    a1 = rollout_actions(env, agent, SEED, n=300)
+    a2 = rollout_actions(env, agents.make_agent(f"ppo:{out / 'model.zip'}", env), SEED, n=300)
+    np.testing.assert_array_equal(a1, a2)  # deterministic, and the zip path loads the same policy
+    assert np.all(np.abs(a1) <= 1.0)
+    obs, info = env.reset(seed=SEED, options=dict(RANDOM))
+    agent.reset()
+    b1, b2 = agent.act(obs, info), agent.act(obs.copy(), dict(info))
+    np.testing.assert_array_equal(b1, b2)  # same observation, same action
+    assert b1.shape == (1,) and b1.dtype == np.float32
+
+
+def test_policy_on_wrong_circuit_is_refused(trained):
+    with pytest.raises(ValueError, match="trained on SPC-v0"):
+        agents.make_agent(f"ppo:{trained['SPC-v0']}", gym.make("DPC-v0"))
+    with pytest.raises(FileNotFoundError):
+        agents.make_agent("ppo:no/such/policy", gym.make("DPC-v0"))
+
+
+def test_residual_policy_loads_and_composes_with_td_ff_pid(trained):
+    out = trained["residual"]
+    assert (out / "base_agent.json").exists()
+    env = gym.make("DPC-v0")
+    agent = agents.make_agent(f"ppo:{out}", env)
+    assert agent.composer is not None
+    obs, info = env.reset(seed=SEED, options=dict(RANDOM))
+    agent.reset()
+    base = agents.make_agent("td-ff-pid", env) if not _frozen_differs(out) else None
+    for _ in range(200):
+        a = agent.act(obs, info)
+        if base is not None:
+            np.testing.assert_array_equal(agent.composer.a_base, base.act(obs, info))
+        expected = np.clip(agent.composer.a_base + agent.composer.scale * np.clip(
+            agent.model.predict(agent.normalizer(np.concatenate([obs, agent.composer.extra])), deterministic=True)[0],
+            -1, 1), -1, 1)
+        np.testing.assert_allclose(a, expected, rtol=0, atol=1e-7)
+        obs, _, te, tu, info = env.step(a)
+        if te or tu:
+            break
+
+
+def _frozen_differs(out) -> bool:
+    import json
+    with open(out / "base_agent.json") as f:
+        frozen = json.load(f)
+    return frozen != agents.load_baseline("td-ff-pid")
+
+
+@pytest.mark.parametrize("env_id", ["SPC-v0", "DPC-v0"])
+def test_zero_residual_reproduces_td_ff_pid_exactly(env_id):
+    env = gym.make(env_id)
+    ref = M.run_episode(env, agents.make_agent("td-ff-pid", env), SEED, dict(RANDOM))
+    w = ResidualWrapper(gym.make(env_id))
+    obs, info = w.reset(seed=SEED, options=dict(RANDOM))
+    assert obs.shape == w.observation_space.shape
+    xs, acts, done = [info["x"]], [], False
+    while not done:
+        obs, _, te, tu, info = w.step(np.zeros(1, np.float32))
+        xs.append(info["x"])
+        acts.append(info["applied_action"])
+        done = te or tu
+    np.testing.assert_array_equal(np.array(xs), ref["x"])
+    np.testing.assert_array_equal(np.array(acts), ref["action"][1:])
+
+
+def test_residual_ppo_agent_with_zero_output_is_td_ff_pid(trained):
+    """A residual PPO policy whose mean action is zero gives exactly the td-ff-pid actions."""
+    import copy
+    import json
+
+    from agents.ppo import PPOAgent, load_ppo_agent
+
+    out = trained["residual"]
+    env = gym.make("DPC-v0")
+    loaded = load_ppo_agent(str(out), env)
+    model = copy.deepcopy(loaded.model)
+    with torch.no_grad():
+        model.policy.action_net.weight.zero_()
+        model.policy.action_net.bias.zero_()
+    with open(out / "base_agent.json") as f:
+        base = json.load(f)
+    zero = PPOAgent(model, env, loaded.normalizer, {"base": base, "scale": 0.25})
+    from agents.residual import make_base_agent
+    a_zero = rollout_actions(env, zero, SEED)
+    a_ref = rollout_actions(env, make_base_agent(base, env), SEED)
+    np.testing.assert_array_equal(a_zero, a_ref)
+
+
+def test_fixed_seed_is_repeatable(tmp_path):
+    params = []
+    for run in ("a", "b"):
+        cfg = smoke_cfg(tmp_path / run, "DPC-v0", steps=1024, eval_freq=0, checkpoint_freq=0)
+        out = train.train(cfg, ["train.py"])
+        from stable_baselines3 import PPO
+        m = PPO.load(str(out / "model.zip"), device="cpu")
+        params.append(torch.nn.utils.parameters_to_vector(m.policy.parameters()).detach().numpy())
+    np.testing.assert_array_equal(params[0], params[1])
+
+
+def test_training_seeds_are_disjoint_from_the_leaderboard():
+    env = train._training_seeds_wrapper()(gym.make("DPC-v0", episode_seconds=0.05))
+    seen = set()
+    env.reset(seed=3)
+    for _ in range(20):
+        seen.add(env.last_seed)
+        env.reset()
+    assert seen <= set(TRAINING_SEEDS) and len(seen) > 1
+    assert not seen & set(EVALUATION_SEEDS)
+
+
+def test_config_file_and_cli_priority(tmp_path):
+    cfg_file = tmp_path / "c.yaml"
+    cfg_file.write_text("env: SPC-v0\ntotal_timesteps: 1234\nseed: 5\nresidual: true\nppo: {learning_rate: 1.0e-4}\n"
+                        "env_kwargs: {reference: random, randomize: true, control_frequency: 200}\n")
+    args = train.build_parser().parse_args(["--config", str(cfg_file), "--seed", "9", "--reward-energy-weight",
+                                            "0.3", "--ppo", "n_epochs=3", "--env-kwarg", "episode_seconds=2.5"])
+    cfg = train.make_config(args)
+    assert cfg["env"] == "SPC-v0" and cfg["total_timesteps"] == 1234 and cfg["residual"] is True
+    assert cfg["seed"] == 9 and cfg["reward_energy_weight"] == 0.3
+    assert cfg["ppo"]["learning_rate"] == 1.0e-4 and cfg["ppo"]["n_epochs"] == 3 and cfg["ppo"]["batch_size"] == 256
+    assert cfg["env_kwargs"]["episode_seconds"] == 2.5 and cfg["env_kwargs"]["control_frequency"] == 200
+    kw = train.env_make_kwargs(cfg)
+    assert kw["reward_energy_weight"] == 0.3 and kw["reference"] == "random"
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("learning_rat: 1\n")
+    with pytest.raises(SystemExit):
+        train.make_config(train.build_parser().parse_args(["--config", str(bad)]))
+
+
+@pytest.mark.parametrize("name", ["ppo_spc", "ppo_dpc", "ppo_residual_spc", "ppo_residual_dpc"])
+def test_shipped_configs_parse(name):
+    path = ROOT / "configs" / f"{name}.yaml"
+    cfg = train.make_config(train.build_parser().parse_args(["--config", str(path)]))
+    assert cfg["env"] in ("SPC-v0", "DPC-v0") and cfg["residual"] == ("residual" in name)
