@@ -245,12 +245,27 @@ def _run_paper_controller(env):
     return out
 
 
+def _run_open_loop_paper(env):
+    """The paper profile driven open loop by its speed feedforward (Table 3 gain × v_ref): the
+    motor command sequence is fixed, so only the numerics can move the trajectory."""
+    u = env.unwrapped
+    obs, info = env.reset(seed=0)
+    disp = u.params.pump.displacement_spc if u.circuit == "SPC" else u.params.pump.displacement_dpc_a
+    out = {k: [info[k]] for k in ("x", "p_A", "p_B")}
+    for k in range(u.n_steps):
+        rpm = u._v_ref[k] * u.params.area_a / disp * 60.0
+        obs, r, term, trunc, info = env.step(np.array([rpm / u.max_motor_speed_rpm], dtype=np.float32))
+        for key in out:
+            out[key].append(info[key])
+    return {k: np.asarray(v) for k, v in out.items()}
+
+
 @pytest.mark.slow
 def test_halving_internal_steps_barely_moves_the_dpc_trajectory(make):
     """Convergence: halving the ROS2 step and the mechanism step changes x by < 0.5 mm and the
-    chamber pressures by < 2 % (of their peak) over the paper profile under the paper's controller."""
-    base = _run_paper_controller(make("DPC-v0"))
-    fine = _run_paper_controller(make("DPC-v0", params=FINE))
+    chamber pressures by < 2 % (of their peak) over the paper profile."""
+    base = _run_open_loop_paper(make("DPC-v0"))
+    fine = _run_open_loop_paper(make("DPC-v0", params=FINE))
     assert np.max(np.abs(base["x"] - fine["x"])) < 0.5e-3
     for k in ("p_A", "p_B"):
         assert np.max(np.abs(base[k] - fine[k])) < 0.02 * np.max(fine[k]), k
@@ -261,7 +276,8 @@ def test_halving_internal_steps_keeps_the_spc_statistics(make):
     """The SPC's pilot-operated check valves switch sides every time the load force crosses zero,
     and its closed-loop trajectory is sensitive to any perturbation (a tighter tolerance moves it as
     much as a halved step). Pointwise convergence is out of reach; what a study reads off a run, the
-    tracking error and the energy, converges."""
+    tracking error and the energy, converges. Run under the paper's controller, which keeps the
+    piston on the profile."""
     base = _run_paper_controller(make("SPC-v0"))
     fine = _run_paper_controller(make("SPC-v0", params=FINE))
     assert np.sqrt(np.mean(np.square(base["x"] - fine["x"]))) < 1.0e-3
