@@ -14,7 +14,8 @@ from ..mechanism import Bench, ExcavatorArm
 from ..params import ModelParams, ParameterError, make_params
 from ..system import PumpCylinderSystem
 from . import randomization
-from .references import KINDS as REFERENCE_KINDS, sample_reference
+from .references import KINDS as REFERENCE_KINDS
+from .references import sample_reference
 
 # observation scales (physical value / scale is about unit range)
 V_SCALE = 0.3        # m/s, near the top speed of the cylinder
