@@ -187,8 +187,8 @@ def test_params_must_be_a_mapping(params):
 def test_numpy_scalars_are_valid_parameter_values(value):
     """A sweep over np.linspace / np.float32 values works and stores plain Python floats."""
     p = make_params({"pump.volumetric_efficiency": value})
-    assert p.pump.volumetric_efficiency == pytest.approx(float(value)) and type(p.pump.volumetric_efficiency) in (
-        float, int)
+    stored = p.pump.volumetric_efficiency
+    assert stored == pytest.approx(float(value)) and type(stored) in (float, int)
     p = make_params({"excavator.arm_lever": np.array([-0.27, 0.08])})
     assert p.excavator.arm_lever == (-0.27, 0.08)
 
@@ -237,17 +237,20 @@ def test_unknown_circuit(circuit):
 
 
 def test_external_force_must_be_callable_and_finite():
-    _raises_naming(TypeError, lambda: gym.make("SPC-v0", mechanism="bench", external_force=3.0), "callable", "3.0")
-    env = gym.make("SPC-v0", mechanism="bench", external_force=lambda t, x, v: math.nan if t > 0.01 else 0.0)
+    _raises_naming(TypeError, lambda: gym.make("SPC-v0", mechanism="bench", external_force=3.0),
+                   "callable", "3.0")
+    env = gym.make("SPC-v0", mechanism="bench",
+                   external_force=lambda t, x, v: math.nan if t > 0.01 else 0.0)
     env.reset(seed=0)
     env.step(np.zeros(1, np.float32))
-    _raises_naming(ValueError, lambda: [env.step(np.zeros(1, np.float32)) for _ in range(5)], "external_force",
-                   "returned nan")
+    _raises_naming(ValueError, lambda: [env.step(np.zeros(1, np.float32)) for _ in range(5)],
+                   "external_force", "returned nan")
 
 
 def test_numpy_scalars_are_valid_constructor_arguments():
     env = gym.make("SPC-v0", control_frequency=np.float32(100), episode_seconds=np.int64(1),
-                   max_motor_speed_rpm=np.float64(2500), randomize=np.bool_(False), preview_horizon=np.array([0.1]))
+                   max_motor_speed_rpm=np.float64(2500), randomize=np.bool_(False),
+                   preview_horizon=np.array([0.1]))
     u = env.unwrapped
     assert u.dt == pytest.approx(0.01) and u.n_steps == 100 and u.max_motor_speed_rpm == 2500
     assert env.observation_space.shape == (10,)
