@@ -3,20 +3,20 @@
     python -m pumpcyl_gym.soak --steps 100000              # per env and mechanism
     python -m pumpcyl_gym.soak --steps 2000 --envs DPC-v0 --mechanisms bench
 
-Every episode starts at a random position (``reference="random"``) and is domain-randomised (``randomize=True``: the documented ranges of
-``pumpcyl_gym.envs.randomization.DEFAULT_RANGES``); every ``--corner-every``-th episode pins every
-randomised quantity to an end of its range instead (a random corner of the range box). The policy
-rotates per episode over uniform random actions, bang-bang with random hold times (up to 2 s: end-stop
-impacts at full speed), a full reversal
-every step, and random out-of-range actions (clipped by the env). After every step
-:class:`Invariants` checks what the robustness tests check:
+Every episode starts at a random position (``reference="random"``) and is domain-randomised
+(``randomize=True``: the documented ranges of ``pumpcyl_gym.envs.randomization.DEFAULT_RANGES``);
+every ``--corner-every``-th episode pins every randomised quantity to an end of its range instead (a
+random corner of the range box). The policy rotates per episode over uniform random actions,
+bang-bang with random hold times (up to 2 s: end-stop impacts at full speed), a full reversal every
+step, and random out-of-range actions (clipped by the env). After every step :class:`Invariants`
+checks what the robustness tests check:
 
 - obs, reward and every numeric info value are finite, obs has the declared shape and dtype;
 - absolute pressures p_A, p_B, p_acc are > 0 and p_A, p_B stay <= relief cracking + override plus
   ``PRESSURE_MARGIN`` (10 %) of that;
 - the piston, read from the integrator state (``info["x"]`` is clipped), stays within the stroke up to
-  ``STROKE_TOLERANCE`` (2 mm at the nominal 1e9 N/m stop, scaled by sqrt(1e9 N/m / k_stop)): the end stops
-  are penalty springs, and an impact at speed v with the inertia m reduced to the rod penetrates
+  ``STROKE_TOLERANCE`` (2 mm at the nominal 1e9 N/m stop, scaled by sqrt(1e9 N/m / k_stop)): the end
+  stops are penalty springs, and an impact at speed v with the inertia m reduced to the rod penetrates
   v·sqrt(m/k) — about 0.9 mm for the arm at full extension (~10 t reduced, 0.29 m/s);
 - the accumulator stays within its volume: its oil content V0 − Vg(p_acc) (Eq. 29, unclipped) lies in
   [0, V0·(1 − 1/r)], i.e. p0 <= p_acc <= p0·r^N (neither run dry nor past the diaphragm stop).
@@ -75,7 +75,8 @@ def accumulator_oil_volume(p_acc: float, params) -> float:
 def accumulator_gas_volume(p_acc: float, params) -> float:
     """Gas volume of the accumulator with its hard stops (the model's own Vg), m³."""
     a = params.accumulator
-    return float(gas_volume(p_acc, a.precharge_pressure, a.volume, a.polytropic_index, a.max_compression_ratio))
+    return float(gas_volume(p_acc, a.precharge_pressure, a.volume, a.polytropic_index,
+                            a.max_compression_ratio))
 
 
 @dataclasses.dataclass
@@ -135,7 +136,8 @@ class Invariants:
         self.p_ratio_max = max(self.p_ratio_max, max(pa, pb) / relief_full)
         self.p_min = min(self.p_min, pa, pb, pacc)
         if min(pa, pb, pacc) <= 0.0:
-            self._violate(where, f"non-positive absolute pressure p_A={pa:.6g} p_B={pb:.6g} p_acc={pacc:.6g} Pa")
+            self._violate(where, f"non-positive absolute pressure p_A={pa:.6g} p_B={pb:.6g} "
+                                 f"p_acc={pacc:.6g} Pa")
         if max(pa, pb) > p_lim:
             self._violate(where, f"chamber pressure {max(pa, pb) / 1e5:.2f} bar above the limit "
                                  f"{p_lim / 1e5:.2f} bar (relief + override + {PRESSURE_MARGIN:.0%})")
@@ -144,7 +146,8 @@ class Invariants:
         self.x_over = max(self.x_over, x - stroke)
         x_tol = stroke_tolerance(p)
         if not (-x_tol <= x <= stroke + x_tol):
-            self._violate(where, f"piston at x = {x * 1e3:.4f} mm outside the stroke [0, {stroke * 1e3:.1f}] mm "
+            self._violate(where, f"piston at x = {x * 1e3:.4f} mm outside the stroke "
+                                 f"[0, {stroke * 1e3:.1f}] mm "
                                  f"± {x_tol * 1e3:.2f} mm")
         a = p.accumulator
         oil = accumulator_oil_volume(pacc, p)
@@ -161,9 +164,11 @@ class Invariants:
         rate = self.steps / seconds if seconds > 0 else float("nan")
         lines = [
             f"== {label}",
-            f"   steps {self.steps}  episodes {self.episodes}  terminations (cavitation) {self.terminations}  "
+            f"   steps {self.steps}  episodes {self.episodes}  "
+            f"terminations (cavitation) {self.terminations}  "
             f"cavitation clamps {self.clamps}  steps/s {rate:.0f}",
-            f"   chamber pressure max {self.p_max / 1e5:.2f} bar abs ({self.p_ratio_max:.3f} x relief+override)"
+            f"   chamber pressure max {self.p_max / 1e5:.2f} bar abs "
+            f"({self.p_ratio_max:.3f} x relief+override)"
             f"   min pressure (A, B, acc) {self.p_min / 1e5:.3f} bar abs",
             f"   accumulator p {self.p_acc_min / 1e5:.2f}..{self.p_acc_max / 1e5:.2f} bar abs, gas "
             f"{self.gas_min * 1e3:.4f}..{self.gas_max * 1e3:.4f} L, oil {self.oil_min * 1e3:.4f}.."
@@ -287,8 +292,9 @@ def main(argv=None) -> int:
     ap.add_argument("--mechanisms", nargs="+", default=["excavator", "bench"])
     args = ap.parse_args(argv)
     print(f"soak: {args.steps} steps per env and mechanism, episodes of {args.episode_seconds} s, seed "
-          f"{args.seed}, policies {POLICIES}, corner of the ranges every {args.corner_every} episodes; limits: "
-          f"p <= (relief + override)·{1 + PRESSURE_MARGIN:.2f}, x within stroke ± {STROKE_TOLERANCE * 1e3:.1f} mm, "
+          f"{args.seed}, policies {POLICIES}, corner of the ranges every {args.corner_every} episodes; "
+          f"limits: p <= (relief + override)·{1 + PRESSURE_MARGIN:.2f}, x within stroke "
+          f"± {STROKE_TOLERANCE * 1e3:.1f} mm, "
           f"accumulator oil within [0, V0·(1 − 1/r)]", flush=True)
     total_violations = 0
     t0 = time.perf_counter()

@@ -222,7 +222,8 @@ def test_bench_with_arbitrary_external_forces(env_id, data, actions, seed, mass)
                    "robustness_section.md")
 def test_stiff_bench_damper_zero_order_hold_instability():
     """Reproduction for the lead: SPC bench, 5 kg, external_force = -8603·v, reversal every step, seed 0."""
-    env = gym.make("SPC-v0", mechanism="bench", external_force=lambda t, x, v: -8603.0 * v, episode_seconds=0.75,
+    env = gym.make("SPC-v0", mechanism="bench", external_force=lambda t, x, v: -8603.0 * v,
+                   episode_seconds=0.75,
                    reference="random", params={"bench.mass": 5.0})
     inv = soak.Invariants()
     _run(env, 0, expand([(-1.0, 1), (1.0, 1)], 150), inv)
@@ -290,7 +291,8 @@ def test_soak_script_smoke(capsys):
 
 def test_soak_reports_violations_with_nonzero_status(capsys, monkeypatch):
     monkeypatch.setattr(soak, "PRESSURE_MARGIN", -0.9)  # a limit far below any working pressure
-    rc = soak.main(["--steps", "50", "--episode-seconds", "0.25", "--envs", "DPC-v0", "--mechanisms", "bench"])
+    rc = soak.main(["--steps", "50", "--episode-seconds", "0.25", "--envs", "DPC-v0",
+                    "--mechanisms", "bench"])
     out = capsys.readouterr().out
     assert rc == 1 and "above the limit" in out
 

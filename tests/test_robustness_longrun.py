@@ -24,7 +24,8 @@ def _rss() -> int:
 
 def test_thousand_episodes_no_growth_in_memory_or_time_per_step():
     kinds = [("SPC-v0", "excavator"), ("DPC-v0", "bench"), ("DPC-v0", "excavator"), ("SPC-v0", "bench")]
-    envs = [gym.make(e, mechanism=m, episode_seconds=0.05, randomize=True, reference="random") for e, m in kinds]
+    envs = [gym.make(e, mechanism=m, episode_seconds=0.05, randomize=True, reference="random")
+            for e, m in kinds]
     per_step = np.zeros(EPISODES)  # preallocated: the test itself must not grow
     steps = np.zeros(EPISODES, dtype=np.int64)
     plus, minus = np.array([0.8], np.float32), np.array([-0.8], np.float32)
