@@ -225,6 +225,10 @@ def test_edges_of_open_and_closed_ranges_are_accepted():
     ({"preview_horizon": (0.1, -0.05)}, ["preview_horizon = (0.1, -0.05)", "non-negative"]),
     ({"preview_horizon": (0.1, math.nan)}, ["preview_horizon = (0.1, nan)"]),
     ({"preview_horizon": "ab"}, ["preview_horizon = 'ab'"]),
+    ({"episode_seconds": 0.001}, ["episode_seconds = 0.001", "shorter than one agent step"]),
+    ({"reference": np.full(20, 0.41)}, ["x_ref = 0.41", "leaves the stroke"]),      # at make(), not reset()
+    ({"reference": lambda t: -0.001}, ["x_ref = -0.001", "leaves the stroke"]),
+    ({"reference": [0.1, math.nan]}, ["nan", "sample 1"]),
 ])
 def test_bad_constructor_arguments(kwargs, names):
     _raises_naming(ValueError, lambda: gym.make("SPC-v0", **kwargs), *names)

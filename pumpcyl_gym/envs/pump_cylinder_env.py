@@ -136,6 +136,9 @@ class PumpCylinderEnv(gym.Env):
         self.dt = 1.0 / self.control_frequency
         self.episode_seconds = float(episode_seconds)
         self.n_steps = int(round(self.episode_seconds * self.control_frequency))
+        if self.n_steps < 1:
+            raise ValueError(f"episode_seconds = {episode_seconds!r} is shorter than one agent step "
+                             f"(dt = {self.dt:g} s at control_frequency = {control_frequency!r} Hz)")
         self.max_motor_speed_rpm = float(max_motor_speed_rpm)
         self.max_motor_speed = self.max_motor_speed_rpm * 2 * math.pi / 60
         self.mechanism_name = mechanism
@@ -147,6 +150,9 @@ class PumpCylinderEnv(gym.Env):
                              f"t -> x_ref (m) or an array sampled at the agent step")
         self.default_reference = reference
         self.preview_horizon = preview
+        if not isinstance(reference, str):  # an array or callable: checked here, at the point of entry
+            sample_reference(reference, self._reference_grid(), self.base_params.cylinder.stroke,
+                             np.random.default_rng(0), False)
         self.reward_tracking_weight = float(reward_tracking_weight)
         self.reward_energy_weight = float(reward_energy_weight)
         self.render_mode = render_mode
@@ -169,6 +175,11 @@ class PumpCylinderEnv(gym.Env):
         if self.mechanism_name == "bench":
             return Bench(params.bench.mass + payload_kg, self.external_force)
         return ExcavatorArm(params)
+
+    def _reference_grid(self) -> np.ndarray:
+        """Agent-step times of one episode plus the preview horizon, s."""
+        n_grid = self.n_steps + 1 + int(math.ceil(max(self.preview_horizon, default=0.0) / self.dt)) + 1
+        return np.arange(n_grid) * self.dt
 
     # --- gymnasium API ------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -193,8 +204,7 @@ class PumpCylinderEnv(gym.Env):
         self.system = PumpCylinderSystem(self.circuit, params, self.mechanism)
 
         stroke = params.cylinder.stroke
-        n_grid = self.n_steps + 1 + int(math.ceil(max(self.preview_horizon, default=0.0) / self.dt)) + 1
-        self._t_grid = np.arange(n_grid) * self.dt
+        self._t_grid = self._reference_grid()
         spec = options.get("reference", self.default_reference)
         x_ref = sample_reference(spec, self._t_grid, stroke, rng, randomize)
         if not callable(spec) and not isinstance(spec, str):
