@@ -34,7 +34,7 @@ ENVS = ("SPC-v0", "DPC-v0")
 MECHANISMS = ("excavator", "bench")
 FIELDS = soak.RANDOMIZED_RANGE_FIELDS
 HYP = dict(deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
-           derandomize=True)
+           derandomize=True, database=None)
 
 
 def _assert_clean(inv: soak.Invariants, context=""):
