@@ -17,6 +17,7 @@ same over 10^5 steps per env and mechanism):
 - the accumulator within its volume: oil V0 − Vg(p_acc) (Eq. 29 without stops) in [0, V0·(1 − 1/r)].
 """
 import math
+import os
 import re
 
 import gymnasium as gym
@@ -33,8 +34,11 @@ from pumpcyl_gym.envs.randomization import DEFAULT_RANGES
 ENVS = ("SPC-v0", "DPC-v0")
 MECHANISMS = ("excavator", "bench")
 FIELDS = soak.RANDOMIZED_RANGE_FIELDS
+# CI: a fixed (derandomised) set of examples. A deeper local search: PUMPCYL_ROBUSTNESS_SCALE=10 pytest ...
+# multiplies the example counts and draws fresh random examples.
+SCALE = int(os.environ.get("PUMPCYL_ROBUSTNESS_SCALE", "1"))
 HYP = dict(deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
-           derandomize=True, database=None)
+           derandomize=SCALE == 1, database=None)
 
 
 def _assert_clean(inv: soak.Invariants, context=""):
@@ -121,7 +125,7 @@ def test_invariants_detect_each_kind_of_violation():
 
 
 # --- property tests --------------------------------------------------------------------------------
-@settings(max_examples=30, **HYP)
+@settings(max_examples=30 * SCALE, **HYP)
 @given(env_id=st.sampled_from(ENVS), mechanism=st.sampled_from(MECHANISMS), values=randomization_values,
        actions=action_sequences(150), seed=st.integers(0, 2 ** 31 - 1))
 def test_arbitrary_actions_within_the_randomisation_ranges(env_id, mechanism, values, actions, seed):
@@ -205,7 +209,7 @@ def bench_forces(mass):
     )
 
 
-@settings(max_examples=20, **HYP)
+@settings(max_examples=20 * SCALE, **HYP)
 @given(env_id=st.sampled_from(ENVS), data=st.data(), actions=action_sequences(150),
        seed=st.integers(0, 2 ** 31 - 1), mass=in_range(5.0, 400.0))
 def test_bench_with_arbitrary_external_forces(env_id, data, actions, seed, mass):
@@ -249,7 +253,7 @@ far_params = st.fixed_dictionaries({
 })
 
 
-@settings(max_examples=25, **HYP)
+@settings(max_examples=25 * SCALE, **HYP)
 @given(env_id=st.sampled_from(ENVS), mechanism=st.sampled_from(MECHANISMS), params=far_params,
        control_frequency=st.sampled_from((50.0, 100.0, 200.0, 500.0, 1000.0)),
        rpm=in_range(500.0, 3000.0), actions=action_sequences(150), seed=st.integers(0, 2 ** 31 - 1))
