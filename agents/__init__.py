@@ -53,8 +53,11 @@ def make_agent(spec: str, env, directory: Path | str | None = None):
         return load_ppo_agent(spec[4:], env)
     record = load_baseline(spec, directory)
     kind = record.get("kind", "td-ff-pid")
+    if kind == "ppo":  # a trained policy stored in baselines/ (see agents/ppo.py)
+        from .ppo import agent_from_record
+        return agent_from_record(record, env, directory)
     if kind not in KINDS:
-        raise ValueError(f"agent {spec!r} has unknown kind {kind!r}; known: {sorted(KINDS)}")
+        raise ValueError(f"agent {spec!r} has unknown kind {kind!r}; known: {sorted(KINDS) + ['ppo']}")
     circuit = env.unwrapped.circuit
     config = record.get("circuits", {}).get(circuit, {})
     if kind != "zero" and not config:

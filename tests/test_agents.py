@@ -165,7 +165,7 @@ def _fake_env(circuit="SPC"):
 def test_make_agent_known_and_unknown_specs(tmp_path):
     names = agents.baseline_specs()
     assert {"td-ff-pid", "pid", "ff", "zero"} <= set(names)
-    for name in names:
+    for name in ("td-ff-pid", "pid", "ff", "zero"):
         for circuit in ("SPC", "DPC"):
             a = agents.make_agent(name, _fake_env(circuit))
             a.reset()
@@ -199,3 +199,68 @@ def test_agent_reads_no_true_velocity_or_quadrant():
         for k in range(20):
             a.act(None, Guard(x=0.01, x_ref=0.01 + 0.001 * k, p_A=5e5, p_B=5e5, motor_speed=0.0, t=k * DT,
                               v=0.0, quadrant=0))
+
+
+# ---------------------------------------------------------------- on the environments
+def _paper_run(env_id):
+    import gymnasium as gym
+    import pumpcyl_gym  # noqa: F401
+    from pumpcyl_gym.evaluation import metrics as M
+
+    env = gym.make(env_id)
+    agent = agents.make_agent("td-ff-pid", env)
+    seen = []
+
+    class Spy:
+        def reset(self):
+            agent.reset()
+
+        def act(self, obs, info):
+            u = agent.act(obs, info)
+            seen.append((agent.last["quadrant"], agent.detector.force_sign, agent.last["v_td"], info["quadrant"],
+                         info["v"], info["hydraulic_force"]))
+            return u
+
+    traj = M.run_episode(env, Spy(), 900_000, {"reference": "paper"})
+    return traj, np.array(seen, dtype=float), agent
+
+
+def test_quadrant_detector_matches_env_quadrant():
+    traj, s, agent = _paper_run("SPC-v0")
+    q_det, f_sign, v_td, q_env, v, f_env = s.T
+    hyst = agent.detector.force_hysteresis
+    # the force part: wherever the env's force is clearly beyond the hysteresis band, the signs agree
+    clear = np.abs(f_env) > 2 * hyst
+    assert clear.sum() > 500
+    assert np.mean(np.sign(f_env[clear]) == f_sign[clear]) > 0.98
+    # the whole quadrant: wherever both velocities are clearly nonzero and of one sign
+    moving = (np.abs(v) > 0.02) & (np.abs(v_td) > 0.02) & (np.sign(v) == np.sign(v_td)) & clear
+    assert moving.sum() > 300
+    assert np.mean(q_det[moving] == q_env[moving]) > 0.98
+    # all four quadrants of Fig. 2 occur on the paper profile and are detected
+    assert set(np.unique(q_det[moving]).astype(int)) == {1, 2, 3, 4}
+
+
+@pytest.fixture(scope="module")
+def paper_results():
+    from pumpcyl_gym.evaluation.suites import run_spec, suite_episodes
+
+    ep = suite_episodes("paper")[0]
+    return {c: run_spec(f"{c}-v0", "td-ff-pid", ep)["metrics"] for c in ("SPC", "DPC")}
+
+
+def test_paper_suite_position_error_bounds(paper_results):
+    spc, dpc = paper_results["SPC"], paper_results["DPC"]
+    assert not spc["failed"] and not dpc["failed"]
+    assert spc["max_pos_err_mm"] < 25.0
+    assert dpc["max_pos_err_mm"] < 10.0
+    assert dpc["max_pos_err_mm"] < spc["max_pos_err_mm"]
+
+
+def test_td_ff_pid_beats_floor_entries_on_paper_profile():
+    from pumpcyl_gym.evaluation.suites import run_spec, suite_episodes
+
+    ep = suite_episodes("paper")[0]
+    for c in ("SPC-v0", "DPC-v0"):
+        s = {a: run_spec(c, a, ep)["metrics"]["rms_pos_err_mm"] for a in ("td-ff-pid", "ff", "zero")}
+        assert s["td-ff-pid"] < s["ff"] < s["zero"], (c, s)

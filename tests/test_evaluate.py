@@ -137,3 +137,72 @@ def test_aggregate_means_and_worst_cases():
     assert g["rms_pos_err_mm"] == 2.0 and g["max_pos_err_mm"] == 9.0
     assert g["system_efficiency"] == pytest.approx(4.0 / 6.0)
     assert g["recovery_efficiency"] == pytest.approx(0.5)
+
+
+# ---------------------------------------------------------------- suites and evaluate.py
+def test_robust_suite_lies_outside_training_ranges():
+    from pumpcyl_gym.envs.randomization import DEFAULT_RANGES as R
+    from pumpcyl_gym.evaluation.suites import ROBUST_CASES
+
+    for name, (params, payload) in ROBUST_CASES.items():
+        eta = params.get("pump.volumetric_efficiency")
+        air = params.get("oil.air_fraction")
+        assert (eta is not None and eta < R.volumetric_efficiency[0]) or (air is not None and air > R.air_fraction[1]) \
+            or payload > R.payload_kg[1], name
+
+
+def test_suites_use_only_evaluation_seeds():
+    from pumpcyl_gym.evaluation.suites import SUITES, suite_episodes
+
+    allowed = set(seeds.EVALUATION_SEEDS) | set(seeds.ROBUST_SEEDS)
+    for suite in SUITES:
+        for quick in (False, True):
+            eps = suite_episodes(suite, quick)
+            assert eps and all(e.seed in allowed for e in eps)
+    assert len(suite_episodes("random")) == 20
+
+
+def test_evaluate_quick_end_to_end(tmp_path):
+    import csv
+    import json
+    import subprocess
+
+    root = Path(__file__).resolve().parent.parent
+    r = subprocess.run([sys.executable, str(root / "evaluate.py"), "--quick", "--out", str(tmp_path)],
+                       capture_output=True, text=True, timeout=300, cwd=root)
+    assert r.returncode == 0, r.stderr[-3000:]
+    rows = list(csv.DictReader(open(tmp_path / "leaderboard.csv")))
+    agents_seen = {row["agent"] for row in rows}
+    assert {"td-ff-pid", "pid", "ff", "zero"} <= agents_seen
+    assert {row["env"] for row in rows} == {"SPC-v0", "DPC-v0"}
+    assert {row["suite"] for row in rows} == {"paper", "random", "robust"}
+    by = {(row["agent"], row["env"], row["suite"]): row for row in rows}
+    for env_id in ("SPC-v0", "DPC-v0"):
+        # the paper's controller ranks above the zero-speed floor
+        assert int(by[("td-ff-pid", env_id, "random")]["rank"]) < int(by[("zero", env_id, "random")]["rank"])
+        assert float(by[("zero", env_id, "paper")]["energy_electric_in_kJ"]) == 0.0
+    doc = json.loads((tmp_path / "leaderboard.json").read_text())
+    t4 = {(d["agent"], d["env"]): d["phases"] for d in doc["table4"]}
+    assert {(a, e) for a in ("td-ff-pid", "pid", "ff", "zero") for e in ("SPC-v0", "DPC-v0")} <= set(t4)
+    assert all(set(p) == {"I", "II", "III", "IV", "V", "VI"} for p in t4.values())
+    md = (tmp_path / "leaderboard.md").read_text()
+    assert "Table 4" in md and "td-ff-pid" in md
+    for a in ("td-ff-pid", "pid", "ff", "zero"):
+        for e in ("SPC-v0", "DPC-v0"):
+            assert (tmp_path / "plots" / f"{e}_{a}.png").stat().st_size > 20_000
+    assert "SPC-v0 leaderboard" in r.stdout and "DPC-v0 leaderboard" in r.stdout  # the rich tables
+
+
+def test_bench_fluctuation_ratios_match_equations():
+    """Constant motor speed, rated pressure on the control chamber: the simulated bench gives the
+    ratios of Eq. 5-6 (SPC) and Eq. 13-14 with the Table 1 pumps (DPC) to within 2 points."""
+    from pumpcyl_gym.evaluation import report
+
+    p = ModelParams()
+    real = analytic.real_pump_ratios(p)
+    for circuit in ("SPC", "DPC"):
+        b = report.bench_ratios(f"{circuit}-v0")
+        assert [b["runs"][q]["quadrant"] for q in ("Q1", "Q2", "Q3", "Q4")] == [1, 2, 3, 4]
+        key = circuit.lower()
+        assert b["rv12"] == pytest.approx(real[f"{key}_rv12"], abs=0.02)
+        assert b["rv43"] == pytest.approx(real[f"{key}_rv43"], abs=0.02)

@@ -112,7 +112,10 @@ def print_table(board: dict, console=None) -> None:
     from rich.console import Console
     from rich.table import Table
 
-    console = console or Console()
+    if console is None:
+        console = Console()
+        if not console.is_terminal:  # logs and CI: do not squeeze the table into 80 columns
+            console = Console(width=200)
     envs = list(dict.fromkeys(s["env"] for s in board["summaries"]))
     for env_id in envs:
         rows = sorted((s for s in board["summaries"] if s["env"] == env_id),
@@ -154,7 +157,7 @@ def write_outputs(board: dict, out_dir: Path, plots: bool = True) -> list[Path]:
            "table4": [{"agent": a, "env": e, "phases": t} for a, e, t in table4_rows(board)],
            "episodes": [{k: v for k, v in r.items() if k != "traj"} for r in board["episodes"]]}
     with open(p, "w") as f:
-        json.dump(doc, f, indent=1, default=_json_default)
+        json.dump(_finite(doc), f, indent=1, default=_json_default, allow_nan=False)
     written.append(p)
     # Markdown
     p = out_dir / "leaderboard.md"
@@ -173,6 +176,17 @@ def write_outputs(board: dict, out_dir: Path, plots: bool = True) -> list[Path]:
                              f"{m['rms_pos_err_mm']:.2f} mm, max {m['max_pos_err_mm']:.1f} mm")
                 written.append(q)
     return written
+
+
+def _finite(o):
+    """NaN and inf become null, so that the JSON file is strict JSON."""
+    if isinstance(o, dict):
+        return {str(k): _finite(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [_finite(v) for v in o]
+    if isinstance(o, float) and not math.isfinite(o):
+        return None
+    return o
 
 
 def _json_default(o):

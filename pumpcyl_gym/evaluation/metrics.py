@@ -47,9 +47,12 @@ CORNER_SETTLE = 0.3
 """s: samples this long after a reference velocity corner are left out of the *corner-excluded*
 velocity error (``max_vel_err_smooth_mm_s``)."""
 
-SCORE_WEIGHTS = {"rms_pos_err_mm": 1.0, "max_pos_err_mm": 0.1, "energy_electric_in_kJ": 0.5}
-"""Leaderboard score of one episode (lower is better): Σ weight · metric. Tracking dominates; the
-energy term penalises controllers that buy accuracy with chattering motor commands."""
+SCORE_WEIGHTS = {"rms_pos_err_mm": 1.0, "max_pos_err_mm": 0.1, "rms_vel_err_mm_s": 0.02,
+                 "energy_electric_in_kJ": 0.5}
+"""Leaderboard score of one episode (lower is better): Σ weight · metric. Position tracking
+dominates; the velocity term (50 mm/s RMS counts as 1 mm RMS) penalises oscillation, which the
+paper's Table 4 reports as velocity error; the energy term penalises controllers that buy accuracy
+with chattering motor commands."""
 
 TRAJ_KEYS = ("t", "x", "x_ref", "v", "v_ref", "p_A", "p_B", "p_acc", "quadrant", "motor_speed",
              "power_electric", "power_cylinder", "hydraulic_force", "energy_electric_in",
@@ -150,15 +153,20 @@ def switch_fluctuation(traj: dict, window: float = SWITCH_WINDOW) -> dict[str, f
             "n_switches": int(ts.size)}
 
 
-def phase_table(traj: dict, phases: dict = PAPER_PHASES) -> dict[str, tuple[float, float]]:
-    """Table 4: per phase (max |v − v_ref| mm/s, max |x_ref − x| mm) over t in [t0, t1]."""
+def phase_table(traj: dict, phases: dict = PAPER_PHASES, exclude_corners: bool = False) -> dict[str, tuple[float, float]]:
+    """Table 4: per phase (max |v − v_ref| mm/s, max |x_ref − x| mm) over t in [t0, t1].
+    ``exclude_corners`` leaves the ``CORNER_SETTLE`` s after each reference velocity corner out of
+    the velocity column (the position column always uses every sample)."""
     t = traj["t"]
     ev = np.abs(traj["v"] - traj["v_ref"]) * MM
     ex = np.abs(traj["x_ref"] - traj["x"]) * MM
+    keep_v = ~corner_mask(traj) if exclude_corners else np.ones(t.size, dtype=bool)
     out = {}
     for name, (t0, t1) in phases.items():
         m = (t >= t0 - 1e-9) & (t <= t1 + 1e-9)
-        out[name] = (float(ev[m].max()), float(ex[m].max())) if m.any() else (float("nan"), float("nan"))
+        mv = m & keep_v
+        out[name] = (float(ev[mv].max()) if mv.any() else float("nan"),
+                     float(ex[m].max()) if m.any() else float("nan"))
     return out
 
 

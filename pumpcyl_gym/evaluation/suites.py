@@ -88,6 +88,7 @@ def run_spec(env_id: str, agent_spec: str, ep: EpisodeSpec, keep_traj: bool = Fa
            "metrics": M.episode_metrics(traj)}
     if ep.options.get("reference") == "paper":
         out["table4"] = M.phase_table(traj)
+        out["table4_smooth"] = M.phase_table(traj, exclude_corners=True)
     if keep_traj:
         out["traj"] = traj
     return out

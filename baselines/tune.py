@@ -1,0 +1,192 @@
+#!/usr/bin/env python
+"""Seeded gain search for the baseline agents; writes the gains into baselines/<agent>.json.
+
+    python baselines/tune.py                       # all tunable agents, both circuits (a few minutes)
+    python baselines/tune.py --agent td-ff-pid --circuit SPC
+
+Objective: the leaderboard episode score (``pumpcyl_gym.evaluation.metrics.score``), averaged over
+episodes drawn from ``TUNING_SEEDS`` only: randomised references and randomised paper-shaped
+profiles, both with randomised parameters and loads. Evaluation seeds are never touched.
+
+Search: an elitist (1+λ) evolution strategy with step-size adaptation, in a normalised space where
+each gain is mapped log-uniformly onto its range (``SEARCH``). Everything is seeded (``--seed``),
+so a rerun on the same code reproduces the same gains.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import multiprocessing as mp
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from pumpcyl_gym.evaluation.seeds import TUNING_SEEDS  # noqa: E402
+
+# (dotted key in the circuit config, low, high); all searched on a log scale.
+_TD = [("td.r", 1.0, 50.0), ("td.h0_factor", 1.0, 5.0)]
+# PID gains in rpm/m, rpm/(m·s), rpm/(m/s); kd at its floor (1) is practically no D action
+_PID23 = [("pid.q23.kp", 3e3, 1e6), ("pid.q23.ki", 1e3, 3e6), ("pid.q23.kd", 1.0, 3e3)]
+_PID14 = [("pid.q14.kp", 3e3, 1e6), ("pid.q14.ki", 1e3, 3e6), ("pid.q14.kd", 1.0, 3e3)]
+SEARCH = {
+    "td-ff-pid": {"SPC": _TD + _PID23 + _PID14 + [("detector.force_hysteresis", 50.0, 3000.0)],
+                  "DPC": _TD + _PID23},
+    "pid": {"SPC": _PID23, "DPC": _PID23},
+    "ff": {"SPC": _TD + [("detector.force_hysteresis", 50.0, 3000.0)], "DPC": _TD},
+}
+BUDGET = {"td-ff-pid": (8, 8), "pid": (4, 6), "ff": (3, 4)}  # (generations, offspring per generation)
+ENV_OF = {"SPC": "SPC-v0", "DPC": "DPC-v0"}
+
+# Fixed starting point of the search (hand-set, untuned), so that a rerun does not depend on what
+# the JSON files hold now. ``--warm-start`` starts from the files instead.
+_START_TD = {"r": 10.0, "h0_factor": 1.5}
+_START_PID = {"kp": 3.0e4, "ki": 3.0e4, "kd": 10.0}
+_START_DET = {"v_deadband": 0.002, "force_hysteresis": 300.0}
+_COMMON = {"derivative_tau": 0.01, "integral_limit_rpm": 1500.0}
+INITIAL = {
+    "td-ff-pid": {"SPC": {"use_td": True, "use_ff": True, "use_pid": True, "td": _START_TD, "detector": _START_DET,
+                          "pid": {"q23": dict(_START_PID), "q14": dict(_START_PID)}, **_COMMON},
+                  "DPC": {"use_td": True, "use_ff": True, "use_pid": True, "td": _START_TD, "detector": _START_DET,
+                          "pid": {"q23": _START_PID}, **_COMMON}},
+    "pid": {c: {"use_td": False, "use_ff": False, "use_pid": True, "switch_pid": False, "detector": _START_DET,
+                "pid": {"q23": _START_PID}, **_COMMON} for c in ("SPC", "DPC")},
+    "ff": {c: {"use_td": True, "use_ff": True, "use_pid": False, "td": _START_TD, "detector": _START_DET}
+           for c in ("SPC", "DPC")},
+}
+N_RANDOM, N_PAPER = 3, 1  # tuning episodes per candidate: random references, paper-shaped profiles
+PAPER_SEED_OFFSET = 500  # paper-shaped episodes use TUNING_SEEDS[500:], the random ones TUNING_SEEDS[:]
+SIGMA0, SIGMA_UP, SIGMA_DOWN, SIGMA_MIN = 0.12, 1.4, 0.7, 0.01
+
+
+def tuning_episodes(n_random=N_RANDOM, n_paper=N_PAPER):
+    eps = [(TUNING_SEEDS[i], {"reference": "random", "randomize": True}) for i in range(n_random)]
+    eps += [(TUNING_SEEDS[PAPER_SEED_OFFSET + i], {"reference": "paper", "randomize": True}) for i in range(n_paper)]
+    for seed, _ in eps:
+        assert seed in TUNING_SEEDS, "tuning may only use TUNING_SEEDS"
+    return eps
+
+
+def get_path(cfg: dict, key: str):
+    for k in key.split(".")[:-1]:
+        cfg = cfg.setdefault(k, {})
+    return cfg, key.split(".")[-1]
+
+
+def _unshare(cfg: dict) -> dict:
+    """A deep copy without shared sub-dicts (deepcopy keeps aliasing, which would tie q14 to q23)."""
+    return json.loads(json.dumps(cfg))
+
+
+def encode(cfg: dict, space) -> np.ndarray:
+    z = []
+    for key, lo, hi in space:
+        d, k = get_path(cfg, key)
+        v = float(np.clip(d.get(k, math.sqrt(lo * hi)), lo, hi))
+        z.append((math.log(v) - math.log(lo)) / (math.log(hi) - math.log(lo)))
+    return np.array(z)
+
+
+def decode(z: np.ndarray, base: dict, space) -> dict:
+    cfg = _unshare(base)
+    for zi, (key, lo, hi) in zip(np.clip(z, 0, 1), space):
+        d, k = get_path(cfg, key)
+        d[k] = float(f"{math.exp(math.log(lo) + zi * (math.log(hi) - math.log(lo))):.4g}")  # 4 significant digits
+    return cfg
+
+
+_ENVS: dict = {}
+
+
+def _episode_score(args) -> float:
+    circuit, cfg, seed, options = args
+    import gymnasium as gym
+    import pumpcyl_gym  # noqa: F401
+    from agents import TdFfPidAgent
+    from pumpcyl_gym.evaluation import metrics as M
+
+    if circuit not in _ENVS:
+        _ENVS[circuit] = gym.make(ENV_OF[circuit])
+    env = _ENVS[circuit]
+    agent = TdFfPidAgent(cfg, env)
+    return M.episode_metrics(M.run_episode(env, agent, seed, dict(options)))["score"]
+
+
+def evaluate(pool, circuit, cfgs, episodes) -> list[float]:
+    jobs = [(circuit, c, s, o) for c in cfgs for s, o in episodes]
+    scores = list(pool.map(_episode_score, jobs)) if pool else [_episode_score(j) for j in jobs]
+    n = len(episodes)
+    return [float(np.mean(scores[i * n:(i + 1) * n])) for i in range(len(cfgs))]
+
+
+def tune(pool, agent: str, circuit: str, base: dict, rng: np.random.Generator, generations: int, popsize: int,
+         episodes, log=print) -> tuple[dict, float, int]:
+    space = SEARCH[agent][circuit]
+    z_best = encode(base, space)
+    best = evaluate(pool, circuit, [decode(z_best, base, space)], episodes)[0]
+    log(f"  {agent} {circuit}: start score {best:.3f}")
+    sigma, n_eval = SIGMA0, 1
+    for g in range(generations):
+        zs = [np.clip(z_best + sigma * rng.standard_normal(z_best.size), 0, 1) for _ in range(popsize)]
+        scores = evaluate(pool, circuit, [decode(z, base, space) for z in zs], episodes)
+        n_eval += popsize
+        k = int(np.argmin(scores))
+        if scores[k] < best:
+            best, z_best = scores[k], zs[k]
+            sigma = min(0.5, sigma * SIGMA_UP)
+        else:
+            sigma = max(SIGMA_MIN, sigma * SIGMA_DOWN)
+        log(f"  {agent} {circuit}: generation {g + 1}/{generations} best {best:.3f} (sigma {sigma:.3f})")
+    return decode(z_best, base, space), best, n_eval
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--agent", action="append", choices=sorted(SEARCH))
+    ap.add_argument("--circuit", action="append", choices=("SPC", "DPC"))
+    ap.add_argument("--seed", type=int, default=0, help="seed of the search itself (not of the episodes)")
+    ap.add_argument("--generations", type=int, help="override the per-agent budget")
+    ap.add_argument("--popsize", type=int)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--dry-run", action="store_true", help="do not write the JSON files")
+    ap.add_argument("--warm-start", action="store_true", help="start from the gains in the JSON files")
+    args = ap.parse_args(argv)
+    episodes = tuning_episodes()
+    t0 = time.time()
+    pool = ProcessPoolExecutor(args.workers, mp_context=mp.get_context("fork")) if args.workers > 1 else None
+    try:
+        for agent in args.agent or ("td-ff-pid", "pid", "ff"):
+            path = ROOT / "baselines" / f"{agent}.json"
+            record = json.loads(path.read_text())
+            for circuit in args.circuit or ("SPC", "DPC"):
+                rng = np.random.default_rng([args.seed, sorted(SEARCH).index(agent), ("SPC", "DPC").index(circuit)])
+                gens, pop = BUDGET[agent]
+                start = record["circuits"][circuit] if args.warm_start else _unshare(INITIAL[agent][circuit])
+                cfg, score, n = tune(pool, agent, circuit, start, rng,
+                                     args.generations or gens, args.popsize or pop, episodes)
+                record["circuits"][circuit] = cfg
+                record.setdefault("tuning", {})[circuit] = {
+                    "score": round(score, 4), "evaluations": n, "search_seed": args.seed,
+                    "episodes": [{"seed": s, **o} for s, o in episodes],
+                    "warm_start": args.warm_start,
+                    "command": f"python baselines/tune.py --agent {agent} --circuit {circuit} --seed {args.seed}"
+                               + (" --warm-start" if args.warm_start else "")}
+                record["tuned"] = True
+                if not args.dry_run:
+                    path.write_text(json.dumps(record, indent=2) + "\n")
+                print(f"{agent} {circuit}: score {score:.3f} after {n} candidates ({time.time() - t0:.0f} s)", flush=True)
+    finally:
+        if pool:
+            pool.shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,262 @@
+"""``python evaluate.py --paper-report``: our simulation side by side with the paper's numbers.
+
+Writes ``paper_report.md`` with (1) Eq. 5-6 and 13-18 at the paper's assumptions and with the real
+pumps of Table 1, and the curves of Fig. 4 (PNG); (2) the same fluctuation ratios measured on the
+simulated test bench at constant motor speed, assisting versus opposing load; (3) the paper's
+Table 4 next to ours for SPC and DPC under td-ff-pid; (4) energies and efficiencies (Sec. 3.3.6).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from . import analytic as A
+from . import metrics as M
+
+BENCH_SPEED_RPM = 1000.0
+"""Constant motor speed of the bench runs: the rated point of the pump model (ηv set there)."""
+BENCH_START = {"extend": 0.02, "retract": 0.38}  # m, start positions of the constant-speed runs
+BENCH_WINDOW = (0.10, 0.30)  # m: mean velocity over this stretch of stroke (steady state)
+BENCH_SECONDS = 6.0
+# (case, direction, control chamber, sign of the external force: + pushes the rod out)
+BENCH_CASES = (("Q1", "extend", "B", +1), ("Q2", "extend", "A", -1), ("Q3", "retract", "A", -1),
+               ("Q4", "retract", "B", +1))
+
+
+class ConstantForce:
+    """External bench load, N (positive pushes the rod out); picklable."""
+
+    def __init__(self, force: float):
+        self.force = float(force)
+
+    def __call__(self, t, x, v):
+        return self.force
+
+
+def bench_velocity(env_id: str, case: tuple, speed_rpm: float = BENCH_SPEED_RPM) -> dict:
+    """Mean piston velocity (m/s) at constant motor speed with a constant load that puts the rated
+    pressure difference on the control chamber. Returns the velocity and the quadrant seen."""
+    import gymnasium as gym
+    import pumpcyl_gym  # noqa: F401
+    from pumpcyl_gym.params import ModelParams
+
+    name, direction, chamber, sign = case
+    p = ModelParams()
+    area = p.area_a if chamber == "A" else p.area_b
+    force = sign * p.pump.rated_pressure * area
+    env = gym.make(env_id, mechanism="bench", external_force=ConstantForce(force), episode_seconds=BENCH_SECONDS)
+    x0 = BENCH_START[direction]
+    obs, info = env.reset(seed=0, options={"reference": lambda t: x0})
+    u = np.array([(1 if direction == "extend" else -1) * speed_rpm / env.unwrapped.max_motor_speed_rpm],
+                 dtype=np.float32)
+    xs, vs, qs, ws = [], [], [], []
+    done = False
+    while not done:
+        obs, r, term, trunc, info = env.step(u)
+        xs.append(info["x"]), vs.append(info["v"]), qs.append(info["quadrant"]), ws.append(info["motor_speed"])
+        done = term or trunc or not (0.005 < info["x"] < p.cylinder.stroke - 0.005)
+    x, v, q = np.array(xs), np.array(vs), np.array(qs)
+    m = (x > BENCH_WINDOW[0]) & (x < BENCH_WINDOW[1])
+    vals, counts = np.unique(q[m], return_counts=True) if m.any() else (np.array([0]), np.array([1]))
+    return {"case": name, "force_N": force, "v": float(np.mean(v[m])) if m.any() else float("nan"),
+            "quadrant": int(vals[np.argmax(counts)]), "samples": int(m.sum()),
+            "motor_rpm": float(np.mean(np.array(ws)[m])) * 60 / (2 * math.pi) if m.any() else float("nan")}
+
+
+def bench_ratios(env_id: str) -> dict:
+    """Measured r_V12 = v1/v2 − 1 and r_V43 = v4/v3 − 1 on the simulated bench."""
+    res = {c[0]: bench_velocity(env_id, c) for c in BENCH_CASES}
+    v = {k: abs(r["v"]) for k, r in res.items()}
+    return {"runs": res, "rv12": v["Q1"] / v["Q2"] - 1.0, "rv43": v["Q4"] / v["Q3"] - 1.0}
+
+
+def model_ratios(params) -> dict:
+    """What the model's linear leakage (Eq. 22, qL = KHP·Δp, ηv at the rated point) predicts at the
+    rated point: flow nV(1 + ε) motoring, nV(1 − ε) pumping with ε = 1 − ηv, instead of the paper's
+    nV/ηv and nV·ηv (Eq. 1-4, 9-12)."""
+    eps = 1.0 - params.pump.volumetric_efficiency
+    r_cyl = params.area_b / params.area_a
+    r_pu = params.pump.displacement_dpc_b / params.pump.displacement_dpc_a
+    g = (1 + eps) / (1 - eps)
+    return {"spc_rv12": g / r_cyl - 1, "spc_rv43": 1 / (g * r_cyl) - 1,
+            "dpc_rv12": g * r_pu / r_cyl - 1, "dpc_rv43": r_pu / (g * r_cyl) - 1}
+
+
+def _pct(x) -> str:
+    return "–" if x is None or not np.isfinite(x) else f"{100 * x:.1f} %"
+
+
+def _job(args):
+    kind, env_id = args
+    if kind == "bench":
+        return kind, env_id, bench_ratios(env_id)
+    from .suites import run_spec, suite_episodes
+    return kind, env_id, run_spec(env_id, "td-ff-pid", suite_episodes("paper")[0], keep_traj=True)
+
+
+def write_paper_report(out_dir, workers: int = 2) -> Path:
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    from pumpcyl_gym.params import ModelParams
+
+    from .plots import plot_episode
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    params = ModelParams()
+    jobs = [("bench", "SPC-v0"), ("bench", "DPC-v0"), ("paper", "SPC-v0"), ("paper", "DPC-v0")]
+    if workers > 1:
+        with ProcessPoolExecutor(workers, mp_context=mp.get_context("fork")) as pool:
+            done = list(pool.map(_job, jobs))
+    else:
+        done = [_job(j) for j in jobs]
+    bench = {e[:3]: r for k, e, r in done if k == "bench"}
+    paper = {e[:3]: r for k, e, r in done if k == "paper"}
+
+    A.plot_fig4(out / "paper_fig4a.png", out / "paper_fig4b.png")
+    real_fig4 = A.real_pump_ratios(params)
+    A.plot_fig4(out / "paper_fig4a_real_pumps.png", out / "paper_fig4b_real_pumps.png", r_dev=real_fig4["r_dev"])
+    for c, r in paper.items():
+        plot_episode(r["traj"], out / f"paper_{c}_td-ff-pid.png", f"{c}, td-ff-pid, paper profile")
+
+    L = ["# Reproducing Zhang, Li, Minav (2020) with pumpcyl-gym", "",
+         "Generated by `python evaluate.py --paper-report`. Conventions: errors against the environment's "
+         "reference (x_ref, v_ref); quadrants as paper Fig. 2 (Q1 v>0 & F<0, with F = pA·AA − pB·AB); "
+         "energies per Sec. 3.3.6.", ""]
+
+    # 1. analytic
+    pa = A.paper_assumption_ratios()
+    rp = A.real_pump_ratios(params)
+    mr = model_ratios(params)
+    L += ["## 1. Velocity fluctuation ratios (Eq. 5-6, 13-18)", "",
+          f"Paper assumptions: ηv = {A.PAPER_ETA_V}, r_cyl = {A.PAPER_R_CYL}, r_dev = {A.PAPER_R_DEV}. "
+          f"Real pumps of Table 1: r_cyl = AB/AA = {rp['r_cyl']:.4f}, r_pu = 7.1/11.3 = {rp['r_pu']:.4f}, "
+          f"r_dev = {100 * rp['r_dev']:.2f} %, ηv = {rp['eta_v']}.", "",
+          "| ratio | paper (quoted) | Eq. at paper assumptions | Eq. with Table 1 pumps | model leakage form, rated point | "
+          "simulated bench (constant speed) |", "|---|---|---|---|---|---|"]
+    for key, label in (("spc_rv12", "SPC r_V12 (Q1→Q2, Eq. 5)"), ("spc_rv43", "SPC r_V43 (Q4→Q3, Eq. 6)"),
+                       ("dpc_rv12", "DPC r_V12 (Eq. 13/17)"), ("dpc_rv43", "DPC r_V43 (Eq. 14/18)")):
+        circ, r = key[:3].upper(), key[4:]
+        meas = bench.get(circ, {}).get(r)
+        L.append(f"| {label} | {_pct(A.PAPER_QUOTED[key])} | {_pct(pa[key])} | {_pct(rp[key])} | {_pct(mr[key])} | "
+                 f"{_pct(meas)} |")
+    L += ["", f"SPC with lossless pumps (ηv → 1): 1/r_cyl − 1 = {_pct(A.spc_rv12(1.0, A.PAPER_R_CYL))} "
+          f"(paper: 56.25 %).", "",
+          "Fig. 4 (paper assumptions, r_pu/r_cyl = 1.05): `paper_fig4a.png` (over r_cyl), `paper_fig4b.png` "
+          "(over ηv); with the real pump pair (r_dev = −1.8 %): `paper_fig4a_real_pumps.png`, "
+          "`paper_fig4b_real_pumps.png`.", "",
+          "![Fig. 4a](paper_fig4a.png) ![Fig. 4b](paper_fig4b.png)", ""]
+    L += ["### Bench runs", "",
+          f"Horizontal bench (40 kg, `mechanism=\"bench\"`), motor at a constant {BENCH_SPEED_RPM:.0f} rpm, "
+          f"a constant external load sized to put the rated 100 bar on the control chamber; mean velocity over "
+          f"x = {BENCH_WINDOW[0] * 1e3:.0f}–{BENCH_WINDOW[1] * 1e3:.0f} mm.", "",
+          "| circuit | case | load [kN] (+ pushes out) | quadrant seen | mean v [mm/s] | motor [rpm] |",
+          "|---|---|---|---|---|---|"]
+    for c in ("SPC", "DPC"):
+        for k, r in bench.get(c, {}).get("runs", {}).items():
+            L.append(f"| {c} | {k} | {r['force_N'] / 1e3:+.2f} | Q{r['quadrant']} | {1e3 * r['v']:+.1f} | "
+                     f"{r['motor_rpm']:.0f} |")
+    L.append("")
+
+    # 3. Table 4
+    L += ["## 2. Table 4: paper vs simulation, td-ff-pid on the paper profile", "",
+          "Max velocity error (mm/s) / max position error (mm) per phase. *ours (raw)* uses every sample; "
+          f"*ours (corners out)* leaves out the {M.CORNER_SETTLE} s after each corner of the reference's "
+          "velocity (the ramps of the paper profile start and stop with a velocity step of ~102 mm/s that "
+          "no plant can follow, so the raw maxima of phases I, III, IV and VI are set by the reference, not "
+          "by the controller).", "",
+          "| phase | SPC paper | SPC ours (raw) | SPC ours (corners out) | DPC paper | DPC ours (raw) | "
+          "DPC ours (corners out) |", "|---|---|---|---|---|---|---|"]
+    for ph, (t0, t1) in M.PAPER_PHASES.items():
+        row = [f"{ph} ({t0:g}–{t1:g} s)"]
+        for c in ("SPC", "DPC"):
+            pv, px = M.PAPER_TABLE4[c][ph]
+            row.append(f"{pv:.1f} / {px:.1f}")
+            for key in ("table4", "table4_smooth"):
+                tv, tx = paper[c][key][ph] if c in paper else (float("nan"), float("nan"))
+                row.append(f"{tv:.1f} / {tx:.1f}")
+        L.append("| " + " | ".join(row) + " |")
+    L.append("")
+    for c in ("SPC", "DPC"):
+        if c in paper:
+            m = paper[c]["metrics"]
+            L.append(f"- {c}: RMS position error {m['rms_pos_err_mm']:.2f} mm, max {m['max_pos_err_mm']:.1f} mm; "
+                     f"velocity fluctuation at Q1↔Q2 / Q4↔Q3 switches {m['vel_fluct_switch_mm_s']:.1f} mm/s "
+                     f"({m['n_switches']} switch events); episode {'terminated early' if m['failed'] else 'complete'}.")
+    L += ["", "![SPC](paper_SPC_td-ff-pid.png)", "![DPC](paper_DPC_td-ff-pid.png)", ""]
+
+    # 4. energy
+    L += ["## 3. Energy (paper Sec. 3.3.6), td-ff-pid on the paper profile", "",
+          "| circuit | E_el in [kJ] | E_el out [kJ] | E_cyl in [kJ] | E_cyl out [kJ] | system efficiency | "
+          "recovery efficiency |", "|---|---|---|---|---|---|---|"]
+    for c in ("SPC", "DPC"):
+        if c in paper:
+            m = paper[c]["metrics"]
+            L.append(f"| {c} | {m['energy_electric_in_kJ']:.3f} | {m['energy_electric_out_kJ']:.3f} | "
+                     f"{m['energy_cylinder_in_kJ']:.3f} | {m['energy_cylinder_out_kJ']:.3f} | "
+                     f"{_pct(m['system_efficiency'])} | {_pct(m['recovery_efficiency'])} |")
+    L += ["", "The extracted paper text ends inside Sec. 4.2, so its energy figures are not available; its "
+          "stated claim is that the DPC's efficiency is slightly lower than the SPC's.", ""]
+
+    # 5. agreement
+    L += ["## 4. Where we agree with the paper, and where not", ""] + _verdicts(pa, rp, mr, bench, paper)
+    path = out / "paper_report.md"
+    path.write_text("\n".join(L) + "\n")
+    return path
+
+
+def _verdicts(pa, rp, mr, bench, paper) -> list[str]:
+    V = []
+    ok = all(round(100 * pa[k], 1) == round(100 * A.PAPER_QUOTED[k], 1) for k in pa)
+    V.append(f"- **Eq. 5-6, 13-18**: {'reproduce' if ok else 'do NOT reproduce'} the quoted 73.1 %, 41.0 %, "
+             f"16.3 %, −5.2 % exactly at the paper's assumptions. With the real pump pair (r_dev = "
+             f"{100 * rp['r_dev']:.1f} % instead of the assumed +5 %) the DPC ratios become "
+             f"{_pct(rp['dpc_rv12'])} and {_pct(rp['dpc_rv43'])}: the fluctuation is still far below the "
+             f"SPC's, but it shifts from the Q1→Q2 switch to the Q4→Q3 switch.")
+    for c in ("SPC", "DPC"):
+        if c not in bench:
+            continue
+        b = bench[c]
+        key = c.lower()
+        d12 = b["rv12"] - mr[f"{key}_rv12"]
+        d43 = b["rv43"] - mr[f"{key}_rv43"]
+        qs = {k: r["quadrant"] for k, r in b["runs"].items()}
+        quad_ok = all(qs[k] == int(k[1]) for k in qs)
+        V.append(f"- **Bench, {c}**: measured r_V12 = {_pct(b['rv12'])}, r_V43 = {_pct(b['rv43'])} versus "
+                 f"{_pct(rp[f'{key}_rv12'])} / {_pct(rp[f'{key}_rv43'])} from the paper's equations with the "
+                 f"Table 1 pumps and {_pct(mr[f'{key}_rv12'])} / {_pct(mr[f'{key}_rv43'])} from the model's own "
+                 f"leakage form (differences {100 * d12:+.1f} / {100 * d43:+.1f} points). "
+                 + ("The runs sat in the intended quadrants. " if quad_ok else
+                    f"Quadrants seen: {qs} (not all as intended). ")
+                 + "Residual differences come from the pressure difference across the pump not being exactly "
+                   "the rated 100 bar (seal friction, the low-pressure side at accumulator pressure rather than "
+                   "zero), and from the paper's Eq. 1-4 writing the motoring flow as nV/ηv where a linear "
+                   "Hagen-Poiseuille leakage gives nV(2 − ηv).")
+    if "SPC" in paper and "DPC" in paper:
+        ts, td = paper["SPC"]["table4"], paper["DPC"]["table4"]
+        better = sum(td[p][1] < ts[p][1] for p in M.PAPER_PHASES)
+        ms, md = paper["SPC"]["metrics"], paper["DPC"]["metrics"]
+        V.append(f"- **Table 4**: max position error SPC {ms['max_pos_err_mm']:.1f} mm vs DPC "
+                 f"{md['max_pos_err_mm']:.1f} mm (paper 18.3 vs 5.0 mm); the DPC has the smaller position error "
+                 f"in {better} of 6 phases (paper: 5 of 6, phase VI being the exception). "
+                 f"Velocity fluctuation at load switches: SPC {ms['vel_fluct_switch_mm_s']:.1f} mm/s, DPC "
+                 f"{md['vel_fluct_switch_mm_s']:.1f} mm/s.")
+        V.append("- Why the magnitudes differ: the excavator geometry (pivots, centres of gravity, cylinder "
+                 "mounting) and the LuGre, leakage and valve parameters are not in the paper and were chosen "
+                 "as typical values (see `pumpcyl_gym/params.py`), so the load-force profile and the switch "
+                 "instants differ from the paper's Fig. 6 and 11; the paper's PID gains are not published (ours "
+                 "are tuned by `baselines/tune.py` on tuning seeds); our velocity reference is the exact "
+                 "derivative of the piecewise-linear profile, whose corners dominate the raw velocity maxima.")
+        es, ed = ms["system_efficiency"], md["system_efficiency"]
+        if np.isfinite(es) and np.isfinite(ed):
+            V.append(f"- **Energy**: system efficiency SPC {_pct(es)}, DPC {_pct(ed)}; recovery efficiency SPC "
+                     f"{_pct(ms['recovery_efficiency'])}, DPC {_pct(md['recovery_efficiency'])}. The paper's claim "
+                     f"that the DPC is slightly less efficient is "
+                     + ("**reproduced**." if ed < es else "**not reproduced** here.")
+                     + " The DPC runs two gear units (two sets of friction torque and leakage) where the SPC runs "
+                       "one; the SPC instead loses energy in its pilot-operated check valves.")
+    return V
