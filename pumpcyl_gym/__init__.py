@@ -5,6 +5,11 @@ Importing the package registers ``SPC-v0`` (single pump + pilot-operated check v
 """
 from gymnasium.envs.registration import register, registry
 
+from . import _numba_cache
+
+_numba_cache.configure()  # before any numba-compiled module is imported
+
+
 from .params import ModelParams, ParameterError, describe, make_params  # noqa: F401
 
 __version__ = "0.1.0"

@@ -54,7 +54,7 @@ class PumpCylinderSystem:
     def reset(self, x0: float, **mechanism_options):
         """Start at rest at rod position x0 (m) with the pressures in static equilibrium with the load."""
         self.mechanism.reset(x0, **mechanism_options)
-        m_mech, f_ext = self.mechanism.reduced_load(0.0, x0, 0.0)
+        m_mech, f_ext, _, _ = self.mechanism.reduced_load(0.0, x0, 0.0)
         aa, ab = self.params.area_a, self.params.area_b
         p_low = self.accumulator_pressure_at(x0)
         # the low-pressure chamber sits at accumulator pressure, the other one holds the load:
@@ -72,7 +72,7 @@ class PumpCylinderSystem:
         self.book[:] = 0.0
         self.t = 0.0
         self.cavitation_clamps = 0
-        self.u[:] = (0.0, m_mech + self.params.cylinder.piston_rod_mass, f_ext)
+        self.u[:] = (0.0, m_mech + self.params.cylinder.piston_rod_mass, f_ext, 0.0, 0.0, x0, 0.0)
 
     # --- stepping ---------------------------------------------------------------------------------
     def step(self, motor_speed_cmd: float, duration: float) -> int:
@@ -85,12 +85,13 @@ class PumpCylinderSystem:
         y, u, mech, m_rod = self.y, self.u, self.mechanism, self.params.cylinder.piston_rod_mass
         clamps = 0
         for _ in range(n_mech):
-            m_mech, f_ext = mech.reduced_load(self.t, y[L.X], y[L.V])
-            u[L.U_CMD], u[L.U_MASS], u[L.U_FEXT] = motor_speed_cmd, m_mech + m_rod, f_ext
-            v0 = y[L.V]
+            x0, v0 = y[L.X], y[L.V]
+            m_mech, f_ext, k_x, c_v = mech.reduced_load(self.t, x0, v0)
+            u[:] = (motor_speed_cmd, m_mech + m_rod, f_ext, k_x, c_v, x0, v0)
             clamps += integrator.advance(y, self.P, u, self.kind, h, n_sub, self.book)
             # average force the rod exerts on the mechanism over the step (rod inertia excluded)
-            f_rod = m_mech * (y[L.V] - v0) / dt_mech - f_ext
+            f_ext_mean = f_ext + 0.5 * (k_x * (y[L.X] - x0) + c_v * (y[L.V] - v0))
+            f_rod = m_mech * (y[L.V] - v0) / dt_mech - f_ext_mean
             mech.advance(f_rod, dt_mech, y[L.X], y[L.V])
             self.t += dt_mech
         self.cavitation_clamps += clamps

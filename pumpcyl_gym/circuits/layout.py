@@ -22,7 +22,11 @@ STATE_NAMES = ("x", "v", "p_A", "p_B", "p_acc", "motor_speed", "motor_accel", "b
 U_CMD = 0    # motor speed command, rad/s (already limited)
 U_MASS = 1   # moving mass reduced to the rod incl. piston and rod, kg
 U_FEXT = 2   # external force on the rod (gravity, payload, disturbance, bench load), N, + pushes out
-NU = 3
+U_KX = 3     # its slope with rod position, N/m: F = F0 + KX·(x − X0) + CV·(v − V0) over the step
+U_CV = 4     # its slope with rod velocity, N·s/m
+U_X0 = 5     # rod position the load was evaluated at, m
+U_V0 = 6     # rod velocity the load was evaluated at, m/s
+NU = 7
 
 # --- bookkeeping (integrated with the states; energies J, volumes m³) -----------------------------
 E_ELEC_IN = 0

@@ -4,7 +4,8 @@
     branches: the circuit's pump network (spc.py / dpc.py, Eq. 21-23), the valve network shared by
               both (check valves Eq. 27-28 between accumulator and each chamber, with pilot for SPC),
               relief valves chamber -> accumulator
-    piston:   m·dv/dt = pA·AA − pB·AB − F_friction (Eq. 26, LuGre) + F_end_stop + F_external
+    piston:   m·dv/dt = pA·AA − pB·AB − F_friction (Eq. 26, LuGre) + F_end_stop + F_external, the
+              external load linearised in x and v over each mechanism step
     servo:    Eq. 19;  drive: Eq. 32;  powers: Eq. 30-31.
 """
 from numba import njit
@@ -73,7 +74,9 @@ def rhs(y, P, u, kind, dy, g):
     f_stop = cylinder.end_stop_force(x, v, P[L.STROKE], P[L.KSTOP], P[L.CSTOP])
 
     dy[L.X] = v
-    dy[L.V] = (f_hyd - f_fr + f_stop + u[L.U_FEXT]) / u[L.U_MASS]
+    # external load, linearised over the mechanism step so that stiff user loads stay implicit
+    f_ext = u[L.U_FEXT] + u[L.U_KX] * (x - u[L.U_X0]) + u[L.U_CV] * (v - u[L.U_V0])
+    dy[L.V] = (f_hyd - f_fr + f_stop + f_ext) / u[L.U_MASS]
     dy[L.PA] = dpa
     dy[L.PB] = dpb
     dy[L.PACC] = dpacc

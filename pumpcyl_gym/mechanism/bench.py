@@ -1,7 +1,9 @@
 """Horizontal test bench: a mass on a frictionless slide fixed to the rod (paper Sec. 3.5 uses 40 kg).
 
-A user-supplied ``external_force(t, x, v) -> N`` (positive pushes the rod out) acts on the mass; it
-is sampled once per mechanism step (zero-order hold) at the step's start.
+A user-supplied ``external_force(t, x, v) -> N`` (positive pushes the rod out) acts on the mass. It is
+evaluated at the start of each mechanism step together with its secant slopes in position and
+velocity (over ``SECANT_DX`` and ``SECANT_DV``); the stiff integrator uses the linearised force over
+the step, so stiff springs and dampers stay stable (a zero-order hold would not).
 """
 from __future__ import annotations
 
@@ -9,6 +11,8 @@ import math
 from collections.abc import Callable
 
 ForceFn = Callable[[float, float, float], float]
+SECANT_DX = 1e-4  # m, position step of the load's secant slope
+SECANT_DV = 1e-3  # m/s, velocity step of the load's secant slope
 
 
 class Bench:
@@ -19,21 +23,28 @@ class Bench:
             raise TypeError(f"external_force must be a callable (t, x, v) -> N, got {external_force!r}")
         self.mass = float(mass)
         self.external_force = external_force
-        self.disturbance = 0.0
+        self.disturbance_fn = None
 
     def reset(self, x0: float, payload_kg: float = 0.0, disturbance=None, **_):
         self.disturbance_fn = disturbance
         self.x, self.v = float(x0), 0.0
 
+    def _force(self, t, x, v):
+        f = float(self.external_force(t, x, v))
+        if not math.isfinite(f):
+            raise ValueError(f"external_force({t}, {x}, {v}) returned {f!r}; it must be a finite force in N")
+        return f
+
     def reduced_load(self, t: float, x: float, v: float):
-        f = 0.0
+        """(mass kg, force N, dF/dx N/m, dF/dv N·s/m) at the start of a mechanism step."""
+        f = k_x = c_v = 0.0
         if self.external_force is not None:
-            f = float(self.external_force(t, x, v))
-            if not math.isfinite(f):
-                raise ValueError(f"external_force({t}, {x}, {v}) returned {f!r}; it must be a finite force in N")
+            f = self._force(t, x, v)
+            k_x = (self._force(t, x + SECANT_DX, v) - f) / SECANT_DX
+            c_v = (self._force(t, x, v + SECANT_DV) - f) / SECANT_DV
         if self.disturbance_fn is not None:
             f += self.disturbance_fn(t)
-        return self.mass, f
+        return self.mass, f, k_x, c_v
 
     def advance(self, force: float, dt: float, x: float, v: float):
         """The slide is the rod: the stiff integrator already moved it exactly."""

@@ -200,7 +200,8 @@ class ExcavatorArm:
         return length - self.p.arm_cylinder_retracted_length, rate
 
     def reduced_load(self, t: float, x: float, v: float):
-        """Inertia (kg) and load force (N, + pushes the rod out) of the attachment reduced to the rod.
+        """Inertia (kg), load force (N, + pushes the rod out) of the attachment reduced to the rod, and
+        the load's slopes in x and v (zero: gravity changes little over a mechanism step).
 
         m = I_T/(dL/dθ)², F = τ_T/(dL/dθ) − ½·(dm/dx)·v² (virtual work and Lagrange's equation); I_T
         and τ_T (gravity and the bucket-tip disturbance) about the boom tip T, from the pymunk bodies.
@@ -221,7 +222,7 @@ class ExcavatorArm:
         eps = 1e-4  # rad, central difference of dL/dθ for m'(x)
         d2l = (self._length_and_rate(theta + eps)[1] - self._length_and_rate(theta - eps)[1]) / (2 * eps)
         dm_dx = -2.0 * inertia * d2l / dl ** 4
-        return inertia / (dl * dl), torque / dl - 0.5 * dm_dx * v * v
+        return inertia / (dl * dl), torque / dl - 0.5 * dm_dx * v * v, 0.0, 0.0
 
     def advance(self, force: float, dt: float, x: float, v: float):
         """Pose the bodies at the rod state (x, v) reached by the integrator, then step pymunk's solver
