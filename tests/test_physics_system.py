@@ -295,3 +295,26 @@ def test_same_seed_same_trajectory_bit_for_bit(make, env_id):
     for k in ("x", "p_A", "p_B", "p_acc"):
         assert np.array_equal(a[k], b[k]), k
     assert not np.array_equal(a["x"], c["x"])
+
+
+@pytest.mark.parametrize("c", [1.0e4, 1.0e6])
+def test_stiff_bench_damper_is_stable_and_balances_the_hydraulic_force(make, c):
+    """A viscous load F = −c·v on a light bench: with the load linearised inside the implicit step the
+    rod runs at the pump-set speed (Eq. 10) and the hydraulic force balances c·v (plus seal friction)."""
+    env = make("DPC-v0", mechanism="bench", external_force=lambda t, x, v: -c * v, episode_seconds=0.6,
+               params={"bench.mass": 5.0})
+    obs, info = env.reset(seed=0, options={"reference": lambda t: 0.1})
+    u = env.unwrapped
+    rpm = 20.0 if c > 1e5 else 300.0
+    for _ in range(u.n_steps):
+        obs, r, term, trunc, info = env.step(np.array([rpm / u.max_motor_speed_rpm], dtype=np.float32))
+        assert not term
+    p = u.params
+    w = rpm * 2 * math.pi / 60
+    v_pump = (w * p.pump.displacement_dpc_a / (2 * math.pi)
+              - p.leakage_coefficient(p.pump.displacement_dpc_a) * (info["p_A"] - info["p_acc"])) / p.area_a
+    assert info["v"] == pytest.approx(v_pump, rel=0.02)
+    f = p.friction
+    v = info["v"]  # steady-state LuGre friction: Stribeck curve plus viscous term
+    seal = f.coulomb + (f.static - f.coulomb) * math.exp(-(v / f.stribeck_velocity) ** 2) + f.viscous * v
+    assert info["hydraulic_force"] == pytest.approx(c * info["v"] + seal, rel=0.03)
