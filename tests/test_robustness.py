@@ -189,21 +189,18 @@ def test_end_stops_are_reached_and_held(env_id):
         assert stroke == 0.4
 
 
-# external_force(t, x, v) is held over each mechanism step (2.5 ms, zero-order hold, explicit): a
-# velocity-proportional force -c·v is then only stable for c·Δt/(m_bench + m_rod) < 2 (explicit Euler on
-# the moving mass). The strategy keeps the damper inside c·Δt/m <= 1; the known instability beyond it is
-# test_stiff_bench_damper_zero_order_hold_instability below.
-MECH_STEP = 2.5e-3
-
-
+# external_force(t, x, v) is linearised over each mechanism step (its x- and v-derivatives enter the
+# stiff integrator), so stiff dampers and springs on light masses stay stable; before that fix a
+# zero-order hold made -c·v unstable for c·Δt/(m_bench + m_rod) > 2 (see the regression test below).
 def bench_forces(mass):
-    c_max = 1.0 * (mass + 4.0) / MECH_STEP
     return st.one_of(
         st.floats(-15e3, 15e3).map(lambda f: ("constant", lambda t, x, v, f=f: f)),
         st.tuples(st.floats(-15e3, 15e3), st.floats(0.1, 20.0)).map(
             lambda a: ("sine", lambda t, x, v, a=a: a[0] * math.sin(2 * math.pi * a[1] * t))),
-        st.floats(0.0, 2e5).map(lambda k: ("spring", lambda t, x, v, k=k: -k * (x - 0.2))),
-        in_range(0.0, c_max).map(lambda c: ("damper", lambda t, x, v, c=c: -c * v)),
+        # a stiff spring about mid-stroke, saturated at 15 kN (a static load the relief valves can hold)
+        in_range(0.0, 1e7).map(
+            lambda k: ("spring", lambda t, x, v, k=k: -min(max(k * (x - 0.2), -15e3), 15e3))),
+        in_range(0.0, 1e5).map(lambda c: ("damper", lambda t, x, v, c=c: -c * v)),
         st.tuples(st.floats(-15e3, 15e3), st.floats(0.05, 0.6)).map(
             lambda a: ("step", lambda t, x, v, a=a: a[0] if t > a[1] else 0.0)),
     )
@@ -221,18 +218,17 @@ def test_bench_with_arbitrary_external_forces(env_id, data, actions, seed, mass)
     _assert_clean(inv, f"{env_id} force={name} mass={mass} seed={seed}")
 
 
-@pytest.mark.xfail(strict=True, reason="known: the bench external force is a zero-order hold per "
-                   "mechanism step, a stiff damper (c·Δt/m > 2) makes the coupling unstable; see docs/"
-                   "robustness_section.md")
-def test_stiff_bench_damper_zero_order_hold_instability():
-    """Reproduction for the lead: SPC bench, 5 kg, external_force = -8603·v, reversal every step, seed 0."""
-    env = gym.make("SPC-v0", mechanism="bench", external_force=lambda t, x, v: -8603.0 * v,
+@pytest.mark.parametrize("c", [8603.0, 2e4, 1e5])
+def test_stiff_bench_damper_regression(c):
+    """Found by the property test: SPC bench, 5 kg, external_force = -c·v, reversal every step, seed 0 —
+    with a zero-order hold of the force the velocity grew -0.27 -> -15 m/s and p_A hit 284 bar in 10 steps."""
+    env = gym.make("SPC-v0", mechanism="bench", external_force=lambda t, x, v: -c * v,
                    episode_seconds=0.75,
                    reference="random", params={"bench.mass": 5.0})
     inv = soak.Invariants()
     _run(env, 0, expand([(-1.0, 1), (1.0, 1)], 150), inv)
-    _assert_clean(inv)            # fails: 283.8 bar at step 10, the velocity grows -0.27 -> -15 m/s
-    assert inv.terminations == 0  # and the episode ends in cavitation
+    _assert_clean(inv)
+    assert inv.terminations == 0 and inv.steps == 150
 
 
 # Researchers' sweeps far from nominal: wider than the randomisation, still physically sensible.

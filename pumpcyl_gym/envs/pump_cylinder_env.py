@@ -218,7 +218,8 @@ class PumpCylinderEnv(gym.Env):
         try:
             self.system.reset(float(x_ref[0]), **mech_opts)
         except ParameterError as exc:
-            raise ParameterError(f"payload_kg = {payload!r} at x0 = {x_ref[0]:.4f} m: {exc}") from None
+            raise ParameterError(f"{exc} (payload_kg = {payload!r}, start position x0 = {x_ref[0]:.4f} m)") \
+                from None
         self._k = 0
         self._cmd = 0.0
         self.episode_info = {"randomized": randomize, "payload_kg": payload,
@@ -255,7 +256,8 @@ class PumpCylinderEnv(gym.Env):
         except OverflowError:
             raise ValueError(f"action {action!r} does not fit a float64") from None
         except (TypeError, ValueError):
-            raise ValueError(f"action {action!r} is not numeric: expected a real array of shape (1,)") from None
+            raise ValueError(f"action {action!r} is not numeric: expected a real array of shape (1,)") \
+                from None
         if raw.dtype.kind not in "iuf":
             raise ValueError(f"action {action!r} (dtype {raw.dtype}) is not numeric: expected a real array "
                              f"of shape (1,)")
