@@ -206,3 +206,18 @@ def test_bench_fluctuation_ratios_match_equations():
         key = circuit.lower()
         assert b["rv12"] == pytest.approx(real[f"{key}_rv12"], abs=0.02)
         assert b["rv43"] == pytest.approx(real[f"{key}_rv43"], abs=0.02)
+
+
+def test_velocity_oscillation_separates_motion_from_fluctuation():
+    t = np.arange(0, 10, 0.005)
+    ramp = {"t": t, "v": np.where((t > 1) & (t < 5), 0.1, 0.0)}
+    wobble = {"t": t, "v": ramp["v"] + 0.05 * np.sin(2 * np.pi * 8 * t)}
+    assert metrics.velocity_oscillation(ramp) < 0.01  # only the two ramp corners
+    assert metrics.velocity_oscillation(wobble) == pytest.approx(0.05 / math.sqrt(2), rel=0.15)
+
+
+def test_velocity_oscillation_ignores_reference_corners():
+    t = np.arange(0, 10, 0.005)
+    v = np.where((t > 1) & (t < 5), 0.1, 0.0)
+    tr = {"t": t, "v": v, "v_ref": v}
+    assert metrics.velocity_oscillation(tr) < 1e-9

@@ -24,6 +24,7 @@ COLUMNS = [  # (key, header, format)
     ("max_pos_err_mm", "max e [mm]", "{:.1f}"),
     ("max_vel_err_mm_s", "max e_v [mm/s]", "{:.1f}"),
     ("vel_fluct_switch_mm_s", "fluct@switch [mm/s]", "{:.1f}"),
+    ("vel_osc_rms_mm_s", "osc [mm/s]", "{:.1f}"),
     ("energy_electric_in_kJ", "E_el in [kJ]", "{:.2f}"),
     ("energy_electric_out_kJ", "E_el out [kJ]", "{:.2f}"),
     ("system_efficiency", "η_sys", "{:.1%}"),
@@ -31,7 +32,8 @@ COLUMNS = [  # (key, header, format)
     ("episode_reward", "reward", "{:.1f}"),
 ]
 CSV_KEYS = ["rank", "agent", "env", "suite", "episodes", "score", "rms_pos_err_mm", "max_pos_err_mm",
-            "max_vel_err_mm_s", "rms_vel_err_mm_s", "vel_fluct_switch_mm_s", "vel_fluct_switch_pct",
+            "max_vel_err_mm_s", "max_vel_err_smooth_mm_s", "rms_vel_err_mm_s", "vel_fluct_switch_mm_s",
+            "vel_fluct_switch_pct", "vel_osc_rms_mm_s", "failed",
             "energy_electric_in_kJ", "energy_electric_out_kJ", "energy_cylinder_in_kJ", "energy_cylinder_out_kJ",
             "system_efficiency", "recovery_efficiency", "episode_reward"]
 

@@ -47,6 +47,10 @@ CORNER_SETTLE = 0.3
 """s: samples this long after a reference velocity corner are left out of the *corner-excluded*
 velocity error (``max_vel_err_smooth_mm_s``)."""
 
+OSC_WINDOW = 0.25
+"""s: centred moving-average window; v minus its moving average is the velocity oscillation
+(removes the commanded motion, keeps fluctuations faster than about 1/OSC_WINDOW Hz)."""
+
 SCORE_WEIGHTS = {"rms_pos_err_mm": 1.0, "max_pos_err_mm": 0.1, "rms_vel_err_mm_s": 0.02,
                  "energy_electric_in_kJ": 0.5}
 """Leaderboard score of one episode (lower is better): Σ weight · metric. Position tracking
@@ -186,6 +190,27 @@ def energies(traj: dict) -> dict[str, float]:
     return out
 
 
+def velocity_oscillation(traj: dict, window: float = OSC_WINDOW) -> float:
+    """RMS (m/s) of the piston velocity minus its centred moving average over ``window`` s, leaving
+    out samples within ``window`` s of a velocity corner of the reference (when ``v_ref`` is given)."""
+    t, v = traj["t"], traj["v"]
+    if t.size < 3:
+        return float("nan")
+    n = max(3, int(round(window / (t[1] - t[0]))) | 1)
+    if v.size <= n:
+        return float("nan")
+    avg = np.convolve(v, np.ones(n) / n, mode="valid")  # centred average of the interior samples
+    tc = t[n // 2: n // 2 + avg.size]
+    dev = v[n // 2: n // 2 + avg.size] - avg
+    if "v_ref" in traj:
+        corners = corner_times(traj)
+        if corners.size:
+            k = np.clip(np.searchsorted(corners, tc), 1, corners.size) - 1
+            dist = np.minimum(np.abs(tc - corners[k]), np.abs(tc - corners[np.minimum(k + 1, corners.size - 1)]))
+            dev = dev[dist > window]
+    return float(np.sqrt(np.mean(dev ** 2))) if dev.size else float("nan")
+
+
 def episode_metrics(traj: dict) -> dict[str, float]:
     """All scalar metrics of one episode (units in the key names)."""
     e = traj["x_ref"] - traj["x"]
@@ -196,6 +221,7 @@ def episode_metrics(traj: dict) -> dict[str, float]:
         "max_vel_err_mm_s": float(np.max(np.abs(ev))) * MM,
         "rms_vel_err_mm_s": float(np.sqrt(np.mean(ev ** 2))) * MM,
     }
+    m["vel_osc_rms_mm_s"] = velocity_oscillation(traj) * MM
     smooth = ~corner_mask(traj)
     m["max_vel_err_smooth_mm_s"] = float(np.max(np.abs(ev[smooth]))) * MM if smooth.any() else float("nan")
     m.update(switch_fluctuation(traj))
