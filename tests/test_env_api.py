@@ -81,3 +81,15 @@ def test_rgb_array_render(make):
     assert frame.ndim == 3 and frame.shape[2] == 3 and frame.dtype == np.uint8
     assert frame.std() > 10  # something was drawn
     env.close()
+
+
+def test_human_render_opens_a_pygame_window(make, monkeypatch):
+    pytest.importorskip("pygame")
+    monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
+    env = make("SPC-v0", render_mode="human", episode_seconds=0.05)
+    env.reset(seed=0)
+    for _ in range(3):
+        assert env.step(np.array([0.1], dtype=np.float32))[0] is not None
+    assert env.unwrapped._renderer.window is not None
+    env.close()
+    assert env.unwrapped._renderer is None
