@@ -172,7 +172,8 @@ class Invariants:
             f"   min pressure (A, B, acc) {self.p_min / 1e5:.3f} bar abs",
             f"   accumulator p {self.p_acc_min / 1e5:.2f}..{self.p_acc_max / 1e5:.2f} bar abs, gas "
             f"{self.gas_min * 1e3:.4f}..{self.gas_max * 1e3:.4f} L, oil {self.oil_min * 1e3:.4f}.."
-            f"{self.oil_max * 1e3:.4f} L",
+            f"{self.oil_max * 1e3:.4f} L" + (" (RUN DRY: p_acc fell below the pre-charge)"
+                                              if self.oil_min < 0 else ""),
             f"   piston x (state) {self.x_min * 1e3:.4f} mm .. stroke{self.x_over * 1e3:+.4f} mm",
             f"   violations {self.violation_count}",
         ]

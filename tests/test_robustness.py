@@ -9,7 +9,7 @@ same over 10^5 steps per env and mechanism):
 - absolute pressures p_A, p_B, p_acc > 0 and p_A, p_B <= (relief cracking + override) · 1.10. The 10 %
   margin: the relief valve is a static orifice sized for twice the nominal pump flow, and when the arm
   overruns into a reversing pump (up to 0.7 m/s at 60 kg payload and +800 N disturbance) the chamber
-  flow exceeds its full-open capacity; the largest value measured is 255.5 bar = 1.059 x (241.3 bar)
+  flow exceeds its full-open capacity; the largest value measured is 254.6 bar = 1.056 x (241.0 bar)
   (SPC excavator, bang-bang at a range corner), the soak's 4·10^5 steps stay below 1.00 x.
 - the piston (integrator state, ``info["x"]`` is clipped) within the stroke up to 2 mm of end-stop
   penetration at the nominal stop stiffness (measured up to 0.96 mm: arm inertia ~10 t reduced to the
@@ -231,10 +231,29 @@ def test_stiff_bench_damper_regression(c):
     assert inv.terminations == 0 and inv.steps == 150
 
 
+LONG_CORNER = {"payload_kg": 60.0, "boom_angle": 0.7853981633974483, "bucket_angle": -0.5235987755982988,
+               "volumetric_efficiency": 0.9, "air_fraction": 0.001, "friction_scale": 1.5,
+               "disturbance_force": 800.0, "disturbance_start_fraction": 0.8, "disturbance_duration": 0.5}
+
+
+@pytest.mark.xfail(strict=True, reason="known: over long resonant episodes near cavitation the SPC "
+                   "accumulator drains (chamber B's volume book drifts by +64 cm³ at the same pressure) "
+                   "and runs dry; see docs/robustness_section.md")
+def test_accumulator_stays_charged_over_a_long_resonant_episode():
+    """Found by the 10 s soak (seed 1): SPC bench at a corner of the ranges (100 kg, air 0.001), 10 s of
+    N(0, 3) actions. The accumulator loses ~95 cm³ and collapses to 0.03 bar at step 1769 of 2000."""
+    seed = 779217003
+    with soak.randomization_ranges(soak.pinned_ranges(LONG_CORNER)):
+        env = gym.make("SPC-v0", mechanism="bench", episode_seconds=10.0, randomize=True, reference="random")
+        inv = soak.Invariants()
+        _run(env, seed, soak.policy_actions("out-of-range", 2000, np.random.default_rng(seed)), inv)
+    _assert_clean(inv)
+
+
 # Researchers' sweeps far from nominal: wider than the randomisation, still physically sensible.
 # The pump flow is kept at or below nominal (max_motor_speed_rpm <= 3000 at the Table 1 displacements):
-# the relief valves are sized for it, and above it the chamber pressure exceeds the 10 % margin (e.g.
-# 274 bar = 1.14 x at 6000 rpm, 363 bar at 30 cm³/rev) — physics of an undersized valve, not a defect.
+# the relief valves are sized for it, and above it the chamber pressure exceeds the 10 % margin (SPC:
+# 305 bar = 1.27 x at 6000 rpm, 416 bar at 30 cm³/rev) — physics of an undersized valve, not a defect.
 far_params = st.fixed_dictionaries({
     "oil.air_fraction": in_range(0.0, 0.05),
     "oil.bulk_modulus": in_range(0.8e9, 2.0e9),
