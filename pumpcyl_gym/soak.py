@@ -39,6 +39,7 @@ import numpy as np
 
 from .circuits import layout as L
 from .components.accumulator import gas_volume
+from .components.oil import relative_volume
 from .envs import randomization
 
 PRESSURE_MARGIN = 0.10   # relative margin above relief cracking + override
@@ -72,6 +73,20 @@ def accumulator_oil_volume(p_acc: float, params) -> float:
     return a.volume * (1.0 - (a.precharge_pressure / p_acc) ** (1.0 / a.polytropic_index))
 
 
+def oil_inventory(y, params) -> float:
+    """Total oil of the circuit as its volume at the reference pressure, m³ (chambers + accumulator +
+    port, each converted with the Eq. 20 volume law of the mixture). A closed circuit conserves it."""
+    c, o = params.cylinder, params.oil
+
+    def ref(volume, p):
+        return volume / relative_volume(p, o.bulk_modulus, o.air_fraction, o.reference_pressure,
+                                        o.polytropic_index)
+    va = c.dead_volume_a + params.area_a * y[L.X]
+    vb = c.dead_volume_b + params.area_b * (c.stroke - y[L.X])
+    acc = max(accumulator_oil_volume(y[L.PACC], params), 0.0) + params.accumulator.port_volume
+    return ref(va, y[L.PA]) + ref(vb, y[L.PB]) + ref(acc, y[L.PACC])
+
+
 def accumulator_gas_volume(p_acc: float, params) -> float:
     """Gas volume of the accumulator with its hard stops (the model's own Vg), m³."""
     a = params.accumulator
@@ -97,6 +112,9 @@ class Invariants:
     x_min: float = math.inf        # raw integrator state, m
     x_over: float = -math.inf      # max of x − stroke, m
     p_ratio_max: float = -math.inf  # max chamber pressure / (relief cracking + override)
+    oil_drift_max: float = 0.0     # largest |change of oil_inventory| within an episode, m³ (reported only)
+    oil_drift_where: str = ""
+    _oil_start: float = math.nan
     violations: list = dataclasses.field(default_factory=list)
     terminated: list = dataclasses.field(default_factory=list)  # where each cavitation termination happened
     violation_count: int = 0
@@ -127,6 +145,12 @@ class Invariants:
             self._violate(where, f"non-finite state {y.tolist()}")
             return
         pa, pb, pacc, x = float(y[L.PA]), float(y[L.PB]), float(y[L.PACC]), float(y[L.X])
+        if pacc >= p.accumulator.precharge_pressure:  # defined while the accumulator holds oil
+            inventory = oil_inventory(y, p)
+            if reward is None:
+                self._oil_start = inventory
+            elif abs(inventory - self._oil_start) > self.oil_drift_max:
+                self.oil_drift_max, self.oil_drift_where = abs(inventory - self._oil_start), where
         for name, val in (("p_A", pa), ("p_B", pb), ("p_acc", pacc)):
             if info[name] != val:
                 self._violate(where, f"info[{name!r}] = {info[name]!r} differs from the state {val!r}")
@@ -175,6 +199,8 @@ class Invariants:
             f"{self.oil_max * 1e3:.4f} L" + (" (RUN DRY: p_acc fell below the pre-charge)"
                                               if self.oil_min < 0 else ""),
             f"   piston x (state) {self.x_min * 1e3:.4f} mm .. stroke{self.x_over * 1e3:+.4f} mm",
+            f"   oil inventory (Eq. 20, at reference pressure): largest drift in an episode "
+            f"{self.oil_drift_max * 1e6:.2f} cm³ ({self.oil_drift_where})",
             f"   violations {self.violation_count}",
         ]
         lines += [f"     {v}" for v in self.violations]
