@@ -145,7 +145,7 @@ class Invariants:
             self._violate(where, f"non-finite state {y.tolist()}")
             return
         pa, pb, pacc, x = float(y[L.PA]), float(y[L.PB]), float(y[L.PACC]), float(y[L.X])
-        if pacc >= p.accumulator.precharge_pressure:  # defined while the accumulator holds oil
+        if pacc >= p.accumulator.precharge_pressure and min(pa, pb) > 0.0:  # defined while the acc. holds oil
             inventory = oil_inventory(y, p)
             if reward is None:
                 self._oil_start = inventory
