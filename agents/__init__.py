@@ -24,8 +24,19 @@ BASELINES_DIR = Path(os.environ.get("PUMPCYL_BASELINES", Path(__file__).resolve(
 
 KINDS = {"td-ff-pid": TdFfPidAgent, "zero": ZeroAgent}
 
-__all__ = ["make_agent", "baseline_specs", "load_baseline", "TdFfPidAgent", "ZeroAgent", "PID",
-           "TrackingDifferentiator", "fhan", "QuadrantDetector", "feedforward_gains", "BASELINES_DIR"]
+__all__ = [
+    "BASELINES_DIR",
+    "PID",
+    "QuadrantDetector",
+    "TdFfPidAgent",
+    "TrackingDifferentiator",
+    "ZeroAgent",
+    "baseline_specs",
+    "feedforward_gains",
+    "fhan",
+    "load_baseline",
+    "make_agent",
+]
 
 
 def baseline_specs(directory: Path | str | None = None) -> list[str]:

@@ -25,6 +25,14 @@ from .td import TrackingDifferentiator
 
 RPM_PER_RAD_S = 60.0 / (2.0 * np.pi)
 
+# Defaults for keys a baselines/*.json entry leaves out (the stored files set all of them).
+DEFAULT_TD_R = 10.0  # m/s², TD speed factor
+DEFAULT_TD_H0_FACTOR = 1.5  # TD filter factor h0 in control steps (>= 1.5: no overshoot on steps)
+DEFAULT_V_DEADBAND = 0.002  # m/s, |vTD| below it reads as standstill
+DEFAULT_FORCE_HYSTERESIS = 300.0  # N, on pA·AA − pB·AB
+DEFAULT_DERIVATIVE_TAU = 0.01  # s, filter of the D term
+ZERO_GAINS = {"kp": 0.0, "ki": 0.0, "kd": 0.0}
+
 
 class TdFfPidAgent:
     """Controller configured by one circuit's entry of a ``baselines/*.json`` file (see baselines/README.md)."""
@@ -46,16 +54,16 @@ class TdFfPidAgent:
         else:  # DPC: one gain for all quadrants (Table 3, ratio ≈ 1)
             self.ff_gain = {"q23": gains["q23"], "q14": gains["q23"]}
         td = config.get("td", {})
-        self.td = TrackingDifferentiator(r=td.get("r", 1.0), h=self.dt,
-                                         h0=self.dt * td.get("h0_factor", 1.0)) if self.use_td else None
+        self.td = TrackingDifferentiator(r=td.get("r", DEFAULT_TD_R), h=self.dt,
+                                         h0=self.dt * td.get("h0_factor", DEFAULT_TD_H0_FACTOR)) if self.use_td else None
         det = config.get("detector", {})
-        self.detector = QuadrantDetector(det.get("v_deadband", 0.002), det.get("force_hysteresis", 200.0),
-                                         p.area_a, p.area_b)
+        self.detector = QuadrantDetector(det.get("v_deadband", DEFAULT_V_DEADBAND),
+                                         det.get("force_hysteresis", DEFAULT_FORCE_HYSTERESIS), p.area_a, p.area_b)
         pid = config.get("pid", {})
-        self.pid_gains = {g: pid.get(g, pid.get("q23", {"kp": 0.0, "ki": 0.0, "kd": 0.0})) for g in ("q14", "q23")}
+        self.pid_gains = {g: dict(pid.get(g, pid.get("q23", ZERO_GAINS))) for g in ("q14", "q23")}
         if self.circuit == "DPC" or not config.get("switch_pid", True):
             self.pid_gains["q14"] = self.pid_gains["q23"]
-        self.pid = PID(self.dt, self.n_max, config.get("derivative_tau", 0.01),
+        self.pid = PID(self.dt, self.n_max, config.get("derivative_tau", DEFAULT_DERIVATIVE_TAU),
                        config.get("integral_limit_rpm", self.n_max), **self.pid_gains["q23"])
         self.reset()
 

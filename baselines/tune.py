@@ -29,10 +29,10 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from pumpcyl_gym.evaluation.seeds import TUNING_SEEDS  # noqa: E402
+from pumpcyl_gym.evaluation.seeds import TUNING_SEEDS
 
 # (dotted key in the circuit config, low, high); all searched on a log scale.
-_TD = [("td.r", 1.0, 50.0), ("td.h0_factor", 1.0, 5.0)]
+_TD = [("td.r", 1.0, 50.0), ("td.h0_factor", 1.5, 5.0)]  # h0 >= 1.5 h: no overshoot (tests)
 # PID gains in rpm/m, rpm/(m·s), rpm/(m/s); kd at its floor (1) is practically no D action
 _PID23 = [("pid.q23.kp", 3e3, 1e6), ("pid.q23.ki", 1e3, 3e6), ("pid.q23.kd", 1.0, 3e3)]
 _PID14 = [("pid.q14.kp", 3e3, 1e6), ("pid.q14.ki", 1e3, 3e6), ("pid.q14.kd", 1.0, 3e3)]
@@ -42,7 +42,7 @@ SEARCH = {
     "pid": {"SPC": _PID23, "DPC": _PID23},
     "ff": {"SPC": _TD + [("detector.force_hysteresis", 50.0, 3000.0)], "DPC": _TD},
 }
-BUDGET = {"td-ff-pid": (8, 8), "pid": (4, 6), "ff": (3, 4)}  # (generations, offspring per generation)
+BUDGET = {"td-ff-pid": (8, 8), "pid": (3, 6), "ff": (2, 4)}  # (generations, offspring per generation)
 ENV_OF = {"SPC": "SPC-v0", "DPC": "DPC-v0"}
 
 # Fixed starting point of the search (hand-set, untuned), so that a rerun does not depend on what
@@ -61,7 +61,7 @@ INITIAL = {
     "ff": {c: {"use_td": True, "use_ff": True, "use_pid": False, "td": _START_TD, "detector": _START_DET}
            for c in ("SPC", "DPC")},
 }
-N_RANDOM, N_PAPER = 3, 1  # tuning episodes per candidate: random references, paper-shaped profiles
+N_RANDOM, N_PAPER = 5, 1  # tuning episodes per candidate: random references, paper-shaped profiles
 PAPER_SEED_OFFSET = 500  # paper-shaped episodes use TUNING_SEEDS[500:], the random ones TUNING_SEEDS[:]
 SIGMA0, SIGMA_UP, SIGMA_DOWN, SIGMA_MIN = 0.12, 1.4, 0.7, 0.01
 
@@ -108,6 +108,7 @@ _ENVS: dict = {}
 def _episode_score(args) -> float:
     circuit, cfg, seed, options = args
     import gymnasium as gym
+
     import pumpcyl_gym  # noqa: F401
     from agents import TdFfPidAgent
     from pumpcyl_gym.evaluation import metrics as M

@@ -11,9 +11,9 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-import agents  # noqa: E402
-from agents import PID, QuadrantDetector, TrackingDifferentiator, feedforward_gains  # noqa: E402
-from pumpcyl_gym.params import ModelParams  # noqa: E402
+import agents
+from agents import PID, QuadrantDetector, TrackingDifferentiator, feedforward_gains
+from pumpcyl_gym.params import ModelParams
 
 DT = 0.005
 
@@ -100,7 +100,7 @@ def test_quadrant_detector_matches_fig2(v, force, q):
 def test_quadrant_detector_hysteresis():
     det, p = _det(hyst=500.0)
     p_b = 5.0e5
-    pa_of = lambda f: (f + p_b * p.area_b) / p.area_a  # noqa: E731
+    pa_of = lambda f: (f + p_b * p.area_b) / p.area_a
     assert det.update(0.1, pa_of(-2000.0), p_b) == 1
     # force noise inside the band does not flip the quadrant ...
     for f in (-300.0, 200.0, 450.0, -100.0, 400.0):
@@ -204,6 +204,7 @@ def test_agent_reads_no_true_velocity_or_quadrant():
 # ---------------------------------------------------------------- on the environments
 def _paper_run(env_id):
     import gymnasium as gym
+
     import pumpcyl_gym  # noqa: F401
     from pumpcyl_gym.evaluation import metrics as M
 
@@ -226,7 +227,7 @@ def _paper_run(env_id):
 
 
 def test_quadrant_detector_matches_env_quadrant():
-    traj, s, agent = _paper_run("SPC-v0")
+    _, s, agent = _paper_run("SPC-v0")
     q_det, f_sign, v_td, q_env, v, f_env = s.T
     hyst = agent.detector.force_hysteresis
     # the force part: wherever the env's force is clearly beyond the hysteresis band, the signs agree
@@ -264,3 +265,16 @@ def test_td_ff_pid_beats_floor_entries_on_paper_profile():
     for c in ("SPC-v0", "DPC-v0"):
         s = {a: run_spec(c, a, ep)["metrics"]["rms_pos_err_mm"] for a in ("td-ff-pid", "ff", "zero")}
         assert s["td-ff-pid"] < s["ff"] < s["zero"], (c, s)
+
+
+@pytest.mark.parametrize("name", ["td-ff-pid", "ff"])
+@pytest.mark.parametrize("circuit", ["SPC", "DPC"])
+def test_tuned_td_reaches_step_without_overshoot(name, circuit):
+    """The TD with the gains stored in baselines/ reaches a full-stroke step without overshoot."""
+    td_cfg = agents.load_baseline(name)["circuits"][circuit]["td"]
+    dt = 1.0 / 200.0  # the environments' default control step
+    td = TrackingDifferentiator(r=td_cfg["r"], h=dt, h0=td_cfg["h0_factor"] * dt)
+    target = 0.38
+    xs = np.array([td.step(target)[0] for _ in range(int((2 * math.sqrt(target / td_cfg["r"]) + 1.0) / dt))])
+    assert xs.max() <= target * (1 + 1e-9)
+    assert abs(xs[-1] - target) < 1e-6

@@ -10,8 +10,8 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from pumpcyl_gym.evaluation import analytic, metrics, seeds  # noqa: E402
-from pumpcyl_gym.params import ModelParams  # noqa: E402
+from pumpcyl_gym.evaluation import analytic, metrics, seeds
+from pumpcyl_gym.params import ModelParams
 
 
 # ---------------------------------------------------------------- seeds
@@ -169,9 +169,10 @@ def test_evaluate_quick_end_to_end(tmp_path):
 
     root = Path(__file__).resolve().parent.parent
     r = subprocess.run([sys.executable, str(root / "evaluate.py"), "--quick", "--out", str(tmp_path)],
-                       capture_output=True, text=True, timeout=300, cwd=root)
+                       capture_output=True, text=True, timeout=300, cwd=root, check=False)
     assert r.returncode == 0, r.stderr[-3000:]
-    rows = list(csv.DictReader(open(tmp_path / "leaderboard.csv")))
+    with open(tmp_path / "leaderboard.csv") as f:
+        rows = list(csv.DictReader(f))
     agents_seen = {row["agent"] for row in rows}
     assert {"td-ff-pid", "pid", "ff", "zero"} <= agents_seen
     assert {row["env"] for row in rows} == {"SPC-v0", "DPC-v0"}

@@ -30,6 +30,7 @@ COLUMNS = [  # (key, header, format)
     ("system_efficiency", "η_sys", "{:.1%}"),
     ("recovery_efficiency", "η_rec", "{:.1%}"),
     ("episode_reward", "reward", "{:.1f}"),
+    ("failed", "failed", "{:.0%}"),
 ]
 CSV_KEYS = ["rank", "agent", "env", "suite", "episodes", "score", "rms_pos_err_mm", "max_pos_err_mm",
             "max_vel_err_mm_s", "max_vel_err_smooth_mm_s", "rms_vel_err_mm_s", "vel_fluct_switch_mm_s",
@@ -112,6 +113,7 @@ def _rank(summaries, env_ids, suites):
 
 def print_table(board: dict, console=None) -> None:
     from rich.console import Console
+    from rich.markup import escape
     from rich.table import Table
 
     if console is None:
@@ -126,7 +128,7 @@ def print_table(board: dict, console=None) -> None:
         for h in ("rank", "agent", "suite", "n"):
             table.add_column(h, justify="left" if h in ("agent", "suite") else "right")
         for _, h, _ in COLUMNS:
-            table.add_column(h, justify="right")
+            table.add_column(escape(h), justify="right")  # "[mm]" is not rich markup
         for s in rows:
             table.add_row(str(s.get("rank", "")), s["agent"], s["suite"], str(s.get("episodes", "")),
                           *[fmt(s.get(k), f) for k, _, f in COLUMNS])
@@ -135,7 +137,8 @@ def print_table(board: dict, console=None) -> None:
 
 def table4_rows(board: dict):
     """(agent, env, {phase: (max e_v mm/s, max e mm)}) for each paper-suite run."""
-    for (spec, env_id), r in sorted(board["paper"].items()):
+    order = {e: i for i, e in enumerate(ENV_IDS)}
+    for (spec, env_id), r in sorted(board["paper"].items(), key=lambda kv: (kv[0][0], order.get(kv[0][1], 9))):
         if "table4" in r:
             yield spec, env_id, r["table4"]
 
@@ -206,9 +209,9 @@ def markdown(board: dict) -> str:
         lines += ["**Quick (CI) run: reduced suites, not the official leaderboard.**", ""]
     lines += [f"Ranked per environment by the mean episode score on the `{RANK_SUITE}` suite "
               f"(lower is better; score = " + " + ".join(f"{w}·{k}" for k, w in M.SCORE_WEIGHTS.items()) + ").",
-              "Errors are against the environment's reference (x_ref, v_ref); worst-case columns are maxima over "
+              ("Errors are against the environment's reference (x_ref, v_ref); worst-case columns are maxima over "
               "the suite's episodes, the others means; energies are means per episode; efficiencies from the "
-              "energy totals (paper Sec. 3.3.6).", ""]
+              "energy totals (paper Sec. 3.3.6)."), ""]
     envs = list(dict.fromkeys(s["env"] for s in board["summaries"]))
     for env_id in envs:
         lines += [f"## {env_id}", "", "| rank | agent | suite | n | " + " | ".join(h for _, h, _ in COLUMNS) + " |",

@@ -196,7 +196,7 @@ def velocity_oscillation(traj: dict, window: float = OSC_WINDOW) -> float:
     t, v = traj["t"], traj["v"]
     if t.size < 3:
         return float("nan")
-    n = max(3, int(round(window / (t[1] - t[0]))) | 1)
+    n = max(3, int(round(window / (t[1] - t[0]))) | 1)  # noqa: RUF046 (odd sample count)
     if v.size <= n:
         return float("nan")
     avg = np.convolve(v, np.ones(n) / n, mode="valid")  # centred average of the interior samples

@@ -8,7 +8,7 @@ nothing is ever fitted to.
 
 from __future__ import annotations
 
-TUNING_SEEDS = range(0, 1000)
+TUNING_SEEDS = range(1000)
 """Seeds for the baseline gain search (``baselines/tune.py``)."""
 
 TRAINING_SEEDS = range(1000, 100_000)

@@ -68,6 +68,7 @@ _ENV_CACHE: dict = {}
 def get_env(env_id: str, params: dict | None = None, **kwargs):
     """A cached environment per (id, parameter overrides) in this process."""
     import gymnasium as gym
+
     import pumpcyl_gym  # noqa: F401  (registers the ids)
 
     key = (env_id, tuple(sorted((params or {}).items())), tuple(sorted(kwargs.items())))
