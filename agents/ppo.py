@@ -155,3 +155,24 @@ def load_ppo_agent(path: str, env) -> PPOAgent:
                 base = json.load(f)
         residual = {"base": base, "scale": float(cfg.get("residual_scale", 0.25))}
     return PPOAgent(model, env, normalizer, residual, name=f"ppo:{path}")
+
+
+def agent_from_record(record: dict, env, directory=None) -> PPOAgent:
+    """A PPO entry of ``baselines/`` as a JSON record (``"kind": "ppo"``), one policy folder per circuit:
+
+        {"name": "ppo-residual", "kind": "ppo",
+         "circuits": {"SPC": {"path": "ppo_residual_spc"}, "DPC": {"path": "ppo_residual_dpc"}}}
+
+    ``path`` is relative to the baselines folder (``directory``, default ``agents.BASELINES_DIR``)."""
+    from . import BASELINES_DIR
+
+    circuit = env.unwrapped.circuit
+    entry = record.get("circuits", {}).get(circuit)
+    if not entry or "path" not in entry:
+        raise ValueError(f"PPO agent {record.get('name')!r} has no policy for circuit {circuit!r}")
+    p = Path(entry["path"])
+    if not p.is_absolute():
+        p = Path(directory or BASELINES_DIR) / p
+    agent = load_ppo_agent(str(p), env)
+    agent.name = record.get("name", agent.name)
+    return agent

@@ -208,3 +208,19 @@ def test_shipped_configs_parse(name):
     path = ROOT / "configs" / f"{name}.yaml"
     cfg = train.make_config(train.build_parser().parse_args(["--config", str(path)]))
     assert cfg["env"] in ("SPC-v0", "DPC-v0") and cfg["residual"] == ("residual" in name)
+
+
+def test_ppo_record_in_baselines_format(trained, tmp_path):
+    """A ``"kind": "ppo"`` JSON record (one policy folder per circuit) builds the right policy per env."""
+    import json
+
+    rec = {"name": "ppo-test", "kind": "ppo",
+           "circuits": {"SPC": {"path": str(trained["SPC-v0"])}, "DPC": {"path": str(trained["DPC-v0"])}}}
+    path = tmp_path / "ppo-test.json"
+    path.write_text(json.dumps(rec))
+    for env_id in ("SPC-v0", "DPC-v0"):
+        env = gym.make(env_id)
+        agent = agents.make_agent(str(path), env)
+        assert agent.name == "ppo-test"
+        direct = agents.make_agent(f"ppo:{trained[env_id]}", env)
+        np.testing.assert_array_equal(rollout_actions(env, agent, SEED, n=50), rollout_actions(env, direct, SEED, n=50))
