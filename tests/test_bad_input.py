@@ -82,6 +82,24 @@ def test_every_real_dtype_is_accepted_and_out_of_range_is_clipped(env, action, f
     assert math.isfinite(r) and np.all(np.isfinite(obs))
 
 
+def test_tensors_are_accepted_and_a_grad_tensor_is_named():
+    torch = pytest.importorskip("torch")
+    env = gym.make("DPC-v0", episode_seconds=0.1).unwrapped
+    env.reset(seed=0)
+    obs, r, *_, info = env.step(torch.tensor([0.5]))
+    assert info["motor_speed_cmd"] == pytest.approx(0.5 * env.max_motor_speed)
+    _raises_naming(ValueError, lambda: env.step(torch.tensor([0.5], requires_grad=True)), "not numeric",
+                   "tensor", "requires grad")
+
+
+@pytest.mark.parametrize("seed", [np.int64(3), np.uint32(3), np.arange(5)[3]])
+def test_numpy_integer_seeds(seed):
+    env = gym.make("SPC-v0", episode_seconds=0.1, randomize=True, reference="random")
+    a = env.reset(seed=seed)[0]
+    b = env.reset(seed=3)[0]
+    assert a.tobytes() == b.tobytes()
+
+
 def test_step_before_reset_is_refused():
     e = gym.make("DPC-v0").unwrapped
     _raises_naming(RuntimeError, lambda: e.step(np.zeros(1, np.float32)), "reset()")

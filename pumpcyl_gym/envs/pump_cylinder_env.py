@@ -183,6 +183,8 @@ class PumpCylinderEnv(gym.Env):
 
     # --- gymnasium API ------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        if isinstance(seed, np.integer):  # np.arange / np.random seeds (gymnasium wants a Python int)
+            seed = int(seed)
         super().reset(seed=seed)
         options = dict(options or {})
         unknown = set(options) - set(OPTION_KEYS)
@@ -255,9 +257,9 @@ class PumpCylinderEnv(gym.Env):
                 raw = raw.astype(np.float64)  # e.g. a Python int beyond int64
         except OverflowError:
             raise ValueError(f"action {action!r} does not fit a float64") from None
-        except (TypeError, ValueError):
-            raise ValueError(f"action {action!r} is not numeric: expected a real array of shape (1,)") \
-                from None
+        except (TypeError, ValueError, RuntimeError) as exc:  # RuntimeError: e.g. a tensor that requires grad
+            raise ValueError(f"action {action!r} is not numeric: expected a real array of shape (1,) "
+                             f"({type(exc).__name__}: {exc})") from None
         if raw.dtype.kind not in "iuf":
             raise ValueError(f"action {action!r} (dtype {raw.dtype}) is not numeric: expected a real array "
                              f"of shape (1,)")
