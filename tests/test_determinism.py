@@ -12,6 +12,8 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 import pumpcyl_gym  # noqa: F401
 
@@ -86,6 +88,25 @@ def test_reset_leaves_nothing_from_the_previous_episode(env_id, mechanism):
     assert u.system.cavitation_clamps == 0 and not np.any(u.system.book)
     assert u.episode_info["payload_kg"] != 60.0  # the option of the previous reset does not stick
     assert record(env, acts) == clean[1:] and (obs.tobytes(), repr(sorted(info.items()))) == clean[0]
+
+
+@settings(max_examples=15, deadline=None, derandomize=True, database=None,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(case=st.sampled_from(CASES), prior_seed=st.integers(0, 2 ** 31 - 1),
+       prior_options=st.fixed_dictionaries({}, optional={
+           "payload_kg": st.floats(0.0, 60.0), "randomize": st.booleans(),
+           "reference": st.sampled_from(["paper", "random", "sine", "step"])}),
+       prior_actions=st.lists(st.floats(-3.0, 3.0), min_size=0, max_size=120))
+def test_any_previous_episode_leaves_no_trace(case, prior_seed, prior_options, prior_actions):
+    env_id, mechanism = case
+    acts = actions(60, 9)
+    env = make(env_id, mechanism)
+    env.reset(seed=prior_seed, options=prior_options)
+    for a in prior_actions:
+        *_, term, trunc, _ = env.step(np.array([a], np.float32))
+        if term or trunc:
+            break
+    assert record(env, acts, {"seed": 77}) == record(make(env_id, mechanism), acts, {"seed": 77})
 
 
 def test_reset_options_do_not_stick():
