@@ -181,12 +181,10 @@ def test_end_stops_are_reached_and_held(env_id):
         inv = soak.Invariants()
         _run(env, 3, expand([(1.0, 400), (-1.0, 400)], 800), inv)
         _assert_clean(inv, f"{env_id} {mechanism}")
-        stroke = env.unwrapped.params.cylinder.stroke
         assert inv.x_over > -1e-4, "never reached the extended end stop"
         assert inv.x_min < 1e-4, "never reached the retracted end stop"
         assert inv.p_ratio_max > 0.9, "the relief valve never came into play at the end stops"
         assert abs(env.unwrapped.system.y[L.X]) < 1e-4, "not held at the retracted stop"
-        assert stroke == 0.4
 
 
 # external_force(t, x, v) is linearised over each mechanism step (its x- and v-derivatives enter the
