@@ -106,6 +106,19 @@ def test_step_before_reset_is_refused():
     _raises_naming(RuntimeError, lambda: e.step(np.zeros(1, np.float32)), "reset()")
 
 
+def test_step_after_truncation_is_refused_clearly():
+    """Not an IndexError a few steps later: a clear error, and reset() makes the env usable again."""
+    env = gym.make("SPC-v0", episode_seconds=0.1)
+    env.reset(seed=0)
+    for k in range(20):
+        *_, trunc, _ = env.step(np.zeros(1, np.float32))
+        assert trunc == (k == 19)
+    _raises_naming(RuntimeError, lambda: env.step(np.zeros(1, np.float32)), "episode is over", "20 steps",
+                   "reset()")
+    env.reset(seed=1)
+    env.step(np.zeros(1, np.float32))
+
+
 # --- parameters ------------------------------------------------------------------------------------
 def _bounded_fields():
     out = []

@@ -232,6 +232,9 @@ class PumpCylinderEnv(gym.Env):
     def step(self, action):
         if self._x_ref is None:
             raise RuntimeError("call reset() before step()")
+        if self._k >= self.n_steps:
+            raise RuntimeError(f"the episode is over (truncated after {self.n_steps} steps, t = "
+                               f"{self._k * self.dt:g} s): call reset() before step()")
         a = self._check_action(action)
         self._cmd = a * self.max_motor_speed
         e_before = self.system.book[L.E_ELEC_IN] - self.system.book[L.E_ELEC_OUT]
