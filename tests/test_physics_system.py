@@ -21,7 +21,7 @@ def _oil_at_reference(u):
     vb = p.cylinder.dead_volume_b + p.area_b * (p.cylinder.stroke - y[L.X])
     gas = accumulator.gas_volume(y[L.PACC], a.precharge_pressure, a.volume, a.polytropic_index,
                                  a.max_compression_ratio)
-    return va / rv(y[L.PA]) + vb / rv(y[L.PB]) + (a.volume - gas) + a.port_volume / rv(y[L.PACC])
+    return va / rv(y[L.PA]) + vb / rv(y[L.PB]) + (a.volume - gas + a.port_volume) / rv(y[L.PACC])
 
 
 def _mechanical_energy(u):
@@ -61,11 +61,14 @@ def test_paper_run_completes_without_cavitation(paper_run):
 
 
 def test_energy_balance_closes(paper_run):
-    """Electric in − out = cylinder work + losses + stored energy change, to within 1 % (Eq. 30-32)."""
+    """Electric in − out = cylinder work + losses + stored energy change, to within 1 % (Eq. 30-32).
+
+    The stored energy is the compression work on the oil in the nodes plus that on the oil carried
+    from one node's pressure to another's."""
     b = paper_run["books"]
     net = b["energy_electric_in"] - b["energy_electric_out"]
     losses = (b["loss_drive"] + b["loss_pump_friction"] + b["loss_pump_leakage"] + b["loss_valves"]
-              + b["loss_relief"])
+              + b["loss_relief"] + b["energy_transfer_compression"])
     assert b["energy_electric_in"] > 100.0
     assert abs(net - (b["energy_cylinder"] + losses + b["stored_compression"])) < 0.01 * b["energy_electric_in"]
     # every loss is a loss
@@ -91,20 +94,23 @@ def test_mechanical_energy_balance_through_pymunk(paper_run):
 
 
 def test_oil_mass_is_conserved(paper_run):
-    """The circuit is closed: oil at reference pressure stays within 0.5 % of the cap-side swept volume."""
+    """The circuit is closed: its oil mass (volume at reference pressure) stays within 0.1 % of the
+    cap-side swept volume (branch flows carry mass between nodes of different density)."""
     u = paper_run["u"]
-    assert paper_run["oil_drift"] < 0.005 * u.params.area_a * u.params.cylinder.stroke
+    assert paper_run["oil_drift"] < 0.001 * u.params.area_a * u.params.cylinder.stroke
 
 
 def test_volume_balance_of_each_node(paper_run):
-    """∫q_in = ΔV_geometric + ΔV_compression for chambers A, B and the accumulator; Σq_in = 0."""
+    """∫q_in = ΔV_geometric + ΔV_compression for chambers A, B and the accumulator."""
     u, b = paper_run["u"], paper_run["books"]
     dx = u.system.y[L.X] - paper_run["x0"]
     tol = 1e-3 * u.params.area_a * u.params.cylinder.stroke
     assert b["volume_in_A"] == pytest.approx(u.params.area_a * dx + b["volume_compression_A"], abs=tol)
     assert b["volume_in_B"] == pytest.approx(-u.params.area_b * dx + b["volume_compression_B"], abs=tol)
     assert b["volume_in_acc"] == pytest.approx(b["volume_compression_acc"], abs=tol)
-    assert abs(b["volume_in_A"] + b["volume_in_B"] + b["volume_in_acc"]) < 1e-12
+    # the volumes received differ from those sent only by the density change of the carried oil
+    sent_minus_received = -(b["volume_in_A"] + b["volume_in_B"] + b["volume_in_acc"])
+    assert abs(sent_minus_received) < 1e-3 * u.params.area_a * u.params.cylinder.stroke
 
 
 def test_paper_profile_visits_all_four_quadrants_in_the_paper_order(paper_run):
@@ -155,11 +161,20 @@ def test_bench_steady_velocity_matches_eq1_4_and_9_12(make, env_id, case):
         va, vb = p.pump.displacement_dpc_a / (2 * math.pi), p.pump.displacement_dpc_b / (2 * math.pi)
         ka, kb = p.leakage_coefficient(p.pump.displacement_dpc_a), p.leakage_coefficient(p.pump.displacement_dpc_b)
         dp_a, dp_b = pa - pacc, pacc - pb
-    # control chamber: B in Q1/Q4 (Eq. 1, 4, 9, 12), A in Q2/Q3 (Eq. 2, 3, 10, 11)
-    expected = {"Q1": (w * vb - kb * dp_b) / AB, "Q4": (w * vb - kb * dp_b) / AB,
-                "Q2": (w * va - ka * dp_a) / AA, "Q3": (w * va - ka * dp_a) / AA}[case]
+    # control chamber: B in Q1/Q4 (Eq. 1, 4, 9, 12), A in Q2/Q3 (Eq. 2, 3, 10, 11). The pump flow is
+    # a volume at its inlet; a chamber that receives it (Q2: A, Q4: B) gets the same oil mass at its
+    # own density, i.e. the volume times rv(p_chamber)/rv(p_inlet) (Eq. 20 volume law).
+    o = p.oil
+    rv = lambda pr: oil.relative_volume(pr, o.bulk_modulus, o.air_fraction, o.reference_pressure,  # noqa: E731
+                                        o.polytropic_index)
+    inlet_a = pb if env_id == "SPC-v0" else pacc   # where the oil for A comes from
+    inlet_b = pa if env_id == "SPC-v0" else pacc
+    expected = {"Q1": (w * vb - kb * dp_b) / AB,
+                "Q4": (w * vb - kb * dp_b) / AB * rv(pb) / rv(inlet_b),
+                "Q2": (w * va - ka * dp_a) / AA * rv(pa) / rv(inlet_a),
+                "Q3": (w * va - ka * dp_a) / AA}[case]
     assert info["quadrant"] == int(case[1])
-    assert v == pytest.approx(expected, rel=0.01)
+    assert v == pytest.approx(expected, rel=0.003)
     # leakage reduces speed when pumping (Q2, Q4) and adds when motoring (Q1, Q3)
     ideal = w * (vb / AB if case in ("Q1", "Q4") else va / AA)
     assert (abs(v) > abs(ideal)) == (case in ("Q1", "Q3"))

@@ -10,7 +10,8 @@ from . import layout as L
 
 @njit(cache=True)
 def pumps(pa, pb, pacc, omega, P):
-    """Flows into (A, B, accumulator) in m³/s, shaft torque N·m, friction and leakage losses W."""
+    """Branch flows B→A, accumulator→A, accumulator→B (m³/s at the upstream density), shaft torque
+    N·m, friction and leakage losses W."""
     # a positive shaft speed extends the cylinder through both units (Eq. 21-22)
     q_a = pump.delivered_flow(omega, P[L.VRAD1], P[L.K1], pacc, pa)      # accumulator -> A
     q_b = pump.delivered_flow(omega, P[L.VRAD2], P[L.K2], pb, pacc)      # B -> accumulator
@@ -19,4 +20,4 @@ def pumps(pa, pb, pacc, omega, P):
     loss_fric = omega * (pump.friction_torque(omega, pa - pacc, P[L.T01], P[L.KTP1], P[L.OMEGA_SMOOTH])
                          + pump.friction_torque(omega, pacc - pb, P[L.T02], P[L.KTP2], P[L.OMEGA_SMOOTH]))
     loss_leak = P[L.K1] * (pa - pacc) ** 2 + P[L.K2] * (pacc - pb) ** 2
-    return q_a, -q_b, q_b - q_a, torque, loss_fric, loss_leak
+    return 0.0, q_a, -q_b, torque, loss_fric, loss_leak

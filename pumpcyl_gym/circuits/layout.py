@@ -48,13 +48,14 @@ VOL_COMP_B = 15
 VOL_COMP_ACC = 16
 E_SHAFT = 17         # net shaft energy of the pump/motor(s)
 E_CYL = 18           # net cylinder work (Eq. 30 integrated)
-NG = 19
+E_TRANSFER = 19      # compression work on the oil carried between nodes of different pressure
+NG = 20
 # instantaneous values that ride along in g (not integrated in a meaningful way)
 BOOK_NAMES = ("energy_electric_in", "energy_electric_out", "energy_cylinder_in", "energy_cylinder_out",
               "loss_drive", "loss_pump_friction", "loss_pump_leakage", "loss_valves", "loss_relief",
               "stored_compression", "loss_seal_friction", "volume_in_A", "volume_in_B", "volume_in_acc",
               "volume_compression_A", "volume_compression_B", "volume_compression_acc", "energy_shaft",
-              "energy_cylinder")
+              "energy_cylinder", "energy_transfer_compression")
 
 # --- parameter vector -----------------------------------------------------------------------------
 _P_NAMES = (

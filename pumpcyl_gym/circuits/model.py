@@ -3,7 +3,10 @@
     nodes:    chamber A, chamber B (Eq. 24-25), accumulator (Eq. 29), oil B(p) of Eq. 20
     branches: the circuit's pump network (spc.py / dpc.py, Eq. 21-23), the valve network shared by
               both (check valves Eq. 27-28 between accumulator and each chamber, with pilot for SPC),
-              relief valves chamber -> accumulator
+              relief valves chamber -> accumulator; three branch slots B→A, acc→A, acc→B
+    mass:     a branch flow is a volume flow at its upstream density; the receiving node gets the
+              same mass, i.e. the volume scaled by the ratio of the Eq. 20 volume law at the two
+              pressures, so the closed circuit conserves its oil exactly
     piston:   m·dv/dt = pA·AA − pB·AB − F_friction (Eq. 26, LuGre) + F_end_stop + F_external, the
               external load linearised in x and v over each mechanism step
     servo:    Eq. 19;  drive: Eq. 32;  powers: Eq. 30-31.
@@ -37,9 +40,29 @@ def bulk(p, P):
 
 @njit(cache=True)
 def accumulator_compliance(pacc, P):
-    """C(p) of the accumulator node: gas side plus oil in the port volume, m³/Pa."""
+    """C(p) of the accumulator node, m³/Pa: the gas side (−dVg/dp) plus the compressibility of the
+    oil it holds, on the oil side of the diaphragm and in the port volume."""
+    v_oil = P[L.ACC_V0] - accumulator.gas_volume(pacc, P[L.ACC_P0], P[L.ACC_V0], P[L.ACC_N], P[L.ACC_RATIO])
     return (accumulator.gas_compliance(pacc, P[L.ACC_P0], P[L.ACC_V0], P[L.ACC_N], P[L.ACC_RATIO])
-            + P[L.ACC_VPORT] / bulk(pacc, P))
+            + (v_oil + P[L.ACC_VPORT]) / bulk(pacc, P))
+
+
+@njit(cache=True)
+def _carry(q, rv_from, rv_to):
+    """A branch flow q (m³/s, + from → to, at the upstream density) seen by its two nodes.
+
+    Returns (outflow of `from`, inflow of `to`), each at that node's own density: the mass is the
+    same at both ends (rv is the Eq. 20 relative volume of each node's pressure).
+    """
+    if q >= 0.0:
+        return q, q * rv_to / rv_from
+    return q * rv_from / rv_to, q
+
+
+@njit(cache=True)
+def relative_volume(p, P):
+    """V(p)/V0 of a fixed mass of the oil-air mixture (the volume law of Eq. 20)."""
+    return oil.relative_volume(max(p, P[L.PCAV]), P[L.BF], P[L.X0], P[L.P0OIL], P[L.NOIL])
 
 
 @njit(cache=True)
@@ -50,13 +73,20 @@ def rhs(y, P, u, kind, dy, g):
     sa = min(max(y[L.SA], 0.0), 1.0)
     sb = min(max(y[L.SB], 0.0), 1.0)
     if kind == L.SPC:
-        qa, qb, qacc, torque, loss_fric, loss_leak = spc.pumps(pa, pb, pacc, omega, P)
+        q_ba, q_xa, q_xb, torque, loss_fric, loss_leak = spc.pumps(pa, pb, pacc, omega, P)
     else:
-        qa, qb, qacc, torque, loss_fric, loss_leak = dpc.pumps(pa, pb, pacc, omega, P)
+        q_ba, q_xa, q_xb, torque, loss_fric, loss_leak = dpc.pumps(pa, pb, pacc, omega, P)
     va_in, vb_in, tgt_a, tgt_b, loss_valve, loss_relief = _valves(pa, pb, pacc, sa, sb, P)
-    qa += va_in
-    qb += vb_in
-    qacc -= va_in + vb_in
+    q_xa += va_in
+    q_xb += vb_in
+    # node inflows at each node's own density (mass conservation across the branches)
+    rva, rvb, rvacc = relative_volume(pa, P), relative_volume(pb, P), relative_volume(pacc, P)
+    out_b, in_a1 = _carry(q_ba, rvb, rva)
+    out_acc1, in_a2 = _carry(q_xa, rvacc, rva)
+    out_acc2, in_b = _carry(q_xb, rvacc, rvb)
+    qa = in_a1 + in_a2
+    qb = in_b - out_b
+    qacc = -out_acc1 - out_acc2
 
     # chambers (Eq. 24-25) and accumulator node (Eq. 29)
     vol_a, vol_b = cylinder.chamber_volumes(x, P[L.AA], P[L.AB], P[L.STROKE], P[L.V0A], P[L.V0B])
@@ -109,4 +139,8 @@ def rhs(y, P, u, kind, dy, g):
     g[L.VOL_COMP_ACC] = cacc * dpacc
     g[L.E_SHAFT] = p_shaft
     g[L.E_CYL] = p_cyl
+    # hydraulic power of the branches minus that received by the nodes: the work of compressing (or
+    # expanding) the oil carried between nodes of different pressure
+    g[L.E_TRANSFER] = (q_ba * (pa - pb) + q_xa * (pa - pacc) + q_xb * (pb - pacc)
+                       - (pa * qa + pb * qb + pacc * qacc))
     return p_elec

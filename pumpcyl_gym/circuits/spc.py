@@ -11,10 +11,11 @@ from . import layout as L
 
 @njit(cache=True)
 def pumps(pa, pb, pacc, omega, P):
-    """Flows into (A, B, accumulator) in m³/s, shaft torque N·m, friction and leakage losses W."""
+    """Branch flows B→A, accumulator→A, accumulator→B (m³/s at the upstream density), shaft torque
+    N·m, friction and leakage losses W."""
     # positive speed moves oil from B to A and extends the cylinder (Eq. 21-22)
     q = pump.delivered_flow(omega, P[L.VRAD1], P[L.K1], pb, pa)
     torque = pump.shaft_torque(omega, P[L.VRAD1], pa - pb, P[L.T01], P[L.KTP1], P[L.OMEGA_SMOOTH])
     loss_fric = omega * pump.friction_torque(omega, pa - pb, P[L.T01], P[L.KTP1], P[L.OMEGA_SMOOTH])
     loss_leak = P[L.K1] * (pa - pb) ** 2
-    return q, -q, 0.0, torque, loss_fric, loss_leak
+    return q, 0.0, 0.0, torque, loss_fric, loss_leak
