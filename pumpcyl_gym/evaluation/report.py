@@ -98,12 +98,11 @@ def _job(args):
     return kind, env_id, spec, run_spec(env_id, spec, ep, keep_traj=(kind == "paper" and spec == "td-ff-pid"))
 
 
-def net_efficiency(m: dict) -> float:
-    """Net cylinder work over net electric energy, (E_cyl_in − E_cyl_out)/(E_el_in − E_el_out): unlike
-    the Sec. 3.3.6 ratios it is not inflated by energy that oscillation shuttles back and forth."""
-    num = m["energy_cylinder_in_kJ"] - m["energy_cylinder_out_kJ"]
-    den = m["energy_electric_in_kJ"] - m["energy_electric_out_kJ"]
-    return float(num / den) if den > 1e-6 else float("nan")
+def net_electric(m: dict) -> float:
+    """Net electric energy drawn, E_el in − E_el out (kJ): for the same task (same motion and load),
+    the fair comparison of two circuits. Over a closed cycle the load's potential energy returns,
+    so the net cylinder work is only friction and damping and an "efficiency" built on it means little."""
+    return m["energy_electric_in_kJ"] - m["energy_electric_out_kJ"]
 
 
 def write_paper_report(out_dir, workers: int = 2) -> Path:
@@ -207,20 +206,20 @@ def write_paper_report(out_dir, workers: int = 2) -> Path:
 
     # 4. energy
     L += ["## 3. Energy (paper Sec. 3.3.6), td-ff-pid", "",
-          ("System efficiency = E_cyl in / E_el in, recovery efficiency = E_el out / E_cyl out (Sec. 3.3.6); "
-          "*net efficiency* = (E_cyl in − E_cyl out)/(E_el in − E_el out), which energy shuttled back and forth "
-          "by an oscillation does not inflate. Random suite: mean energies per episode over its 20 episodes."), "",
+          ("System efficiency = E_cyl in / E_el in, recovery efficiency = E_el out / E_cyl out (Sec. 3.3.6). "
+           "Random suite: mean energies per episode over its 20 episodes (both circuits see the same "
+           "references and loads)."), "",
           ("| circuit | suite | E_el in [kJ] | E_el out [kJ] | E_el net [kJ] | E_cyl in [kJ] | E_cyl out [kJ] | "
-          "system eff. | recovery eff. | net eff. |"), "|---|---|---|---|---|---|---|---|---|---|"]
+           "system eff. | recovery eff. |"), "|---|---|---|---|---|---|---|---|---|"]
     for c in ("SPC", "DPC"):
         for suite, m in (("paper", paper.get(c, {}).get("metrics")), ("random", random_suite.get(c))):
             if m:
                 L.append(f"| {c} | {suite} | {m['energy_electric_in_kJ']:.3f} | {m['energy_electric_out_kJ']:.3f} | "
-                         f"{m['energy_electric_in_kJ'] - m['energy_electric_out_kJ']:.3f} | "
-                         f"{m['energy_cylinder_in_kJ']:.3f} | {m['energy_cylinder_out_kJ']:.3f} | "
-                         f"{_pct(m['system_efficiency'])} | {_pct(m['recovery_efficiency'])} | {_pct(net_efficiency(m))} |")
+                         f"{net_electric(m):.3f} | {m['energy_cylinder_in_kJ']:.3f} | "
+                         f"{m['energy_cylinder_out_kJ']:.3f} | {_pct(m['system_efficiency'])} | "
+                         f"{_pct(m['recovery_efficiency'])} |")
     L += ["", ("The extracted paper text ends inside Sec. 4.2, so its energy figures are not available; its "
-          "stated claim is that the DPC's efficiency is slightly lower than the SPC's."), ""]
+               "stated claim is that the DPC's efficiency is slightly lower than the SPC's."), ""]
     L += ["## 4. Velocity oscillation (open loop vs closed loop)", "",
           (f"RMS of v minus its {M.OSC_WINDOW} s moving average on the paper profile (samples within "
           f"{M.OSC_WINDOW} s of a corner of the reference velocity left out), for the paper's controller "
@@ -297,20 +296,26 @@ def _verdicts(pa, rp, mr, bench, paper, paper_ff, random_suite) -> list[str]:
                      "(the DPC removes the SPC's velocity fluctuation and tracks better) is **reproduced, and "
                      "exaggerated**; the SPC's absolute velocity errors are **not**.")
         es, ed = ms["system_efficiency"], md["system_efficiency"]
-        ns, nd = net_efficiency(ms), net_efficiency(md)
         if np.isfinite(es) and np.isfinite(ed):
             rs, rd = random_suite.get("SPC", {}), random_suite.get("DPC", {})
-            V.append(f"- **Energy**: Sec. 3.3.6 system efficiency on the paper profile SPC {_pct(es)}, DPC "
-                     f"{_pct(ed)}; recovery efficiency SPC {_pct(ms['recovery_efficiency'])}, DPC "
-                     f"{_pct(md['recovery_efficiency'])}. The SPC figures are inflated by its oscillation, which "
-                     "shuttles energy between cylinder and pump (both E_cyl in and E_cyl out grow); the net "
-                     f"figures are the fairer comparison: net electric energy SPC "
-                     f"{ms['energy_electric_in_kJ'] - ms['energy_electric_out_kJ']:.2f} kJ vs DPC "
-                     f"{md['energy_electric_in_kJ'] - md['energy_electric_out_kJ']:.2f} kJ, net efficiency "
-                     f"SPC {_pct(ns)} vs DPC {_pct(nd)} (random suite: {_pct(net_efficiency(rs)) if rs else '–'} vs "
-                     f"{_pct(net_efficiency(rd)) if rd else '–'}). The paper's claim that the DPC is slightly less "
-                     "efficient is "
-                     + ("**reproduced** in net terms" if nd < ns else "**not reproduced** in net terms")
-                     + ". The DPC runs two gear units (two sets of friction torque and leakage) where the SPC runs "
-                       "one; the SPC instead throttles its differential flow through a check valve.")
+            e_ps, e_pd = net_electric(ms), net_electric(md)
+            txt = (f"- **Energy**: Sec. 3.3.6 system efficiency on the paper profile SPC {_pct(es)}, DPC "
+                   f"{_pct(ed)}; recovery efficiency SPC {_pct(ms['recovery_efficiency'])}, DPC "
+                   f"{_pct(md['recovery_efficiency'])}. The SPC ratios are inflated by its oscillation, which "
+                   "shuttles energy between load and pump (E_cyl in and E_cyl out both grow), so they do not "
+                   "compare the circuits fairly. For the same task the fair figure is the net electric energy: "
+                   f"paper profile SPC {e_ps:.3f} kJ vs DPC {e_pd:.3f} kJ ({100 * (e_pd / e_ps - 1):+.1f} %)")
+            if rs and rd:
+                e_rs, e_rd = net_electric(rs), net_electric(rd)
+                txt += (f", random suite SPC {e_rs:.3f} vs DPC {e_rd:.3f} kJ per episode "
+                        f"({100 * (e_rd / e_rs - 1):+.1f} %)")
+                more = [e_pd > e_ps, e_rd > e_rs]
+            else:
+                more = [e_pd > e_ps]
+            verdict = ("**reproduced**" if all(more) else "**not reproduced**" if not any(more)
+                       else "**only partly reproduced** (it depends on the task)")
+            txt += (f". The paper's claim that the DPC is slightly less efficient is {verdict}. The DPC turns two "
+                    "gear units (two sets of friction torque and leakage) where the SPC turns one; the SPC instead "
+                    "passes its differential flow through a pilot-operated check valve.")
+            V.append(txt)
     return V
