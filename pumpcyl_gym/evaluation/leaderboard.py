@@ -39,6 +39,17 @@ CSV_KEYS = ["rank", "agent", "env", "suite", "episodes", "score", "rms_pos_err_m
             "system_efficiency", "recovery_efficiency", "episode_reward"]
 
 
+def code_version() -> str:
+    """``git describe`` of the repository (commit, ``-dirty`` when files differ), or "unknown"."""
+    import subprocess
+    try:
+        out = subprocess.run(["git", "describe", "--always", "--dirty"], cwd=Path(__file__).resolve().parent,
+                             capture_output=True, text=True, timeout=10, check=False)
+        return out.stdout.strip() or "unknown"
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
 def fmt(value, pattern: str) -> str:
     if value is None or (isinstance(value, float) and not math.isfinite(value)):
         return "–"
@@ -97,7 +108,7 @@ def run_leaderboard(agent_specs, env_ids=ENV_IDS, suites=SUITES, quick=False, wo
     _rank(summaries, env_ids, suites)
     paper = {(r["agent"], r["env"]): r for r in results if r["suite"] == "paper"}
     return {"summaries": summaries, "episodes": results, "paper": paper, "quick": quick,
-            "wall_s": time.time() - t0}
+            "wall_s": time.time() - t0, "code_version": code_version()}
 
 
 def _rank(summaries, env_ids, suites):
@@ -157,7 +168,7 @@ def write_outputs(board: dict, out_dir: Path, plots: bool = True) -> list[Path]:
     written.append(p)
     # JSON (summaries, Table 4, per-episode metrics; no trajectories)
     p = out_dir / "leaderboard.json"
-    doc = {"quick": board["quick"], "rank_suite": RANK_SUITE, "score_weights": M.SCORE_WEIGHTS,
+    doc = {"quick": board["quick"], "code_version": board.get("code_version"), "rank_suite": RANK_SUITE, "score_weights": M.SCORE_WEIGHTS,
            "summaries": board["summaries"],
            "table4": [{"agent": a, "env": e, "phases": t} for a, e, t in table4_rows(board)],
            "episodes": [{k: v for k, v in r.items() if k != "traj"} for r in board["episodes"]]}
@@ -234,5 +245,6 @@ def markdown(board: dict) -> str:
         for spec, env_id, tab in t4:
             lines.append(f"| {spec} | {env_id} | " + " | ".join(f"{tab[p][0]:.1f} / {tab[p][1]:.1f}" for p in phases) + " |")
         lines.append("")
-    lines += [f"Plots (paper profile, Fig. 11/12 style): `plots/<env>_<agent>.png`. Wall time {board['wall_s']:.0f} s.", ""]
+    lines += [(f"Plots (paper profile, Fig. 11/12 style): `plots/<env>_<agent>.png`. Wall time {board['wall_s']:.0f} s; "
+              f"code `{board.get('code_version', 'unknown')}`."), ""]
     return "\n".join(lines)
