@@ -234,18 +234,30 @@ LONG_CORNER = {"payload_kg": 60.0, "boom_angle": 0.7853981633974483, "bucket_ang
                "disturbance_force": 800.0, "disturbance_start_fraction": 0.8, "disturbance_duration": 0.5}
 
 
-@pytest.mark.xfail(strict=True, reason="known: over long resonant episodes near cavitation the SPC "
-                   "accumulator drains (chamber B's volume book drifts by +64 cm³ at the same pressure) "
-                   "and runs dry; see docs/robustness_section.md")
-def test_accumulator_stays_charged_over_a_long_resonant_episode():
-    """Found by the 10 s soak (seed 1): SPC bench at a corner of the ranges (100 kg, air 0.001), 10 s of
-    N(0, 3) actions. The accumulator loses ~95 cm³ and collapses to 0.03 bar at step 1769 of 2000."""
+def _long_resonant_episode():
     seed = 779217003
     with soak.randomization_ranges(soak.pinned_ranges(LONG_CORNER)):
         env = gym.make("SPC-v0", mechanism="bench", episode_seconds=10.0, randomize=True, reference="random")
         inv = soak.Invariants()
         _run(env, seed, soak.policy_actions("out-of-range", 2000, np.random.default_rng(seed)), inv)
+    return inv
+
+
+def test_accumulator_stays_charged_over_a_long_resonant_episode():
+    """Found by the 10 s soak (seed 1): SPC bench at a corner of the ranges (100 kg, air 0.001), 10 s of
+    N(0, 3) actions. With volume (not mass) flows between nodes the circuit lost ~60 cm³ of oil and the
+    accumulator collapsed to 0.03 bar at step 1769; since the mass-conserving branch flows it holds."""
+    inv = _long_resonant_episode()
     _assert_clean(inv)
+    assert inv.steps > 1000  # (it now ends in a cavitation termination at step 1290: allowed)
+
+
+@pytest.mark.xfail(strict=True, reason="known: near the cavitation floor the integrator's absolute "
+                   "pressure tolerance (2e4 Pa) admits volume errors C(p)·δp of 1-2 cm³ per step "
+                   "(C is huge for the air-laden mixture at 0.02 bar); see docs/robustness_section.md")
+def test_oil_is_conserved_through_near_cavitation():
+    inv = _long_resonant_episode()
+    assert inv.oil_drift_max < 2e-6, f"oil inventory drifted by {inv.oil_drift_max * 1e6:.2f} cm³"  # 43.6
 
 
 # Researchers' sweeps far from nominal: wider than the randomisation, still physically sensible.
