@@ -222,3 +222,46 @@ def test_velocity_oscillation_ignores_reference_corners():
     v = np.where((t > 1) & (t < 5), 0.1, 0.0)
     tr = {"t": t, "v": v, "v_ref": v}
     assert metrics.velocity_oscillation(tr) < 1e-9
+
+
+def _load_tune():
+    import importlib.util
+
+    path = Path(__file__).resolve().parent.parent / "baselines" / "tune.py"
+    spec = importlib.util.spec_from_file_location("baselines_tune", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_tuning_uses_tuning_seeds_only_and_encodes_gains_faithfully():
+    tune = _load_tune()
+    eps = tune.tuning_episodes()
+    assert eps and all(s in seeds.TUNING_SEEDS for s, _ in eps)
+    assert not {s for s, _ in eps} & (set(seeds.EVALUATION_SEEDS) | set(seeds.ROBUST_SEEDS))
+    for agent, per_circuit in tune.SEARCH.items():
+        for circuit, space in per_circuit.items():
+            start = tune.INITIAL[agent][circuit]
+            z = tune.encode(start, space)
+            assert np.all((z >= 0) & (z <= 1))
+            back = tune.decode(z, start, space)
+            for key, lo, hi in space:
+                d, k = tune.get_path(back, key)
+                d0, _ = tune.get_path(tune._unshare(start), key)
+                assert d[k] == pytest.approx(min(max(d0[k], lo), hi), rel=1e-3)
+    # SPC gain groups are independent entries (no aliasing of q14 to q23)
+    cfg = tune.decode(np.linspace(0, 1, len(tune.SEARCH["td-ff-pid"]["SPC"])), tune.INITIAL["td-ff-pid"]["SPC"],
+                      tune.SEARCH["td-ff-pid"]["SPC"])
+    assert cfg["pid"]["q14"] != cfg["pid"]["q23"]
+
+
+def test_stored_gains_come_from_the_tuner():
+    import agents
+
+    for name in ("td-ff-pid", "pid", "ff"):
+        rec = agents.load_baseline(name)
+        assert rec.get("tuned") is True
+        for circuit in ("SPC", "DPC"):
+            t = rec["tuning"][circuit]
+            assert all(e["seed"] in seeds.TUNING_SEEDS for e in t["episodes"])
+            assert t["command"].startswith("python baselines/tune.py")
