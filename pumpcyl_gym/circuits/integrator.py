@@ -24,14 +24,15 @@ import numpy as np
 from numba import njit
 
 from . import layout as L
-from .model import rhs
+from .model import bulk, rhs
 
 GAMMA = 1.0 + 1.0 / math.sqrt(2.0)
 # Finite-difference perturbation: sqrt(machine eps) times the larger of |y_i| and its typical size.
 FD_REL = 1.5e-8
 TYPICAL = np.array([1e-3, 1e-2, 1e6, 1e6, 1e6, 10.0, 1e3, 1e-5, 1e-2, 1e-2])
-# Local error tolerances per state (x m, v m/s, pA, pB, pacc Pa, ω rad/s, ω̇ rad/s², z m, poppets -)
-ATOL = np.array([1e-6, 1e-4, 2e4, 2e4, 2e4, 0.1, 100.0, 1e-7, 0.05, 0.05])
+# Local error tolerances per state (x m, v m/s, pA, pB, pacc Pa, ω rad/s, ω̇ rad/s², z m, poppets -);
+# the pressure tolerances hold at the oil's bulk modulus and shrink with B(p)/Bf below it
+ATOL = np.array([1e-6, 1e-4, 1e4, 1e4, 1e4, 0.1, 100.0, 1e-7, 0.05, 0.05])
 RTOL = 1e-3
 MAX_HALVINGS = 6
 
@@ -135,7 +136,13 @@ def _ros2_stages(y, P, u, kind, h, W, perm, f0, f1, g1, yp, k1, k2, y_new):
     for i in range(n):
         y_new[i] = y[i] + h * (1.5 * k1[i] + 0.5 * k2[i])
         # y_new − (linearly implicit Euler y + h·k1), scaled by the tolerance of state i
-        e = abs(0.5 * h * (k1[i] + k2[i])) / (ATOL[i] + RTOL * abs(y[i]))
+        tol = ATOL[i]
+        if i == L.PA or i == L.PB or i == L.PACC:
+            # a pressure error δp is an oil-volume error V·δp/B(p): scale the pressure tolerance with
+            # B(p)/Bf so that the volume error allowed is the same at every pressure (near the
+            # cavitation floor the air-laden oil is very soft and a small δp is a large volume)
+            tol *= bulk(y[i], P) / P[L.BF]
+        e = abs(0.5 * h * (k1[i] + k2[i])) / (tol + RTOL * abs(y[i]))
         err = max(err, e)
     for i in (L.PA, L.PB, L.PACC):
         if y_new[i] < P[L.PCAV] and y[i] > P[L.PCAV]:
