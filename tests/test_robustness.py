@@ -10,6 +10,7 @@ same over 10^5 steps per env and mechanism):
   margin: the relief valve is a static orifice sized for twice the nominal pump flow, and when the arm
   overruns into a reversing pump (up to 0.7 m/s at 60 kg payload and +800 N disturbance) the chamber
   flow exceeds its full-open capacity; the largest value measured is 254.6 bar = 1.056 x (241.0 bar)
+  (250.8 bar since the mass-conserving flows of 02ed8d8)
   (SPC excavator, bang-bang at a range corner), the soak's 4·10^5 steps stay below 1.00 x.
 - the piston (integrator state, ``info["x"]`` is clipped) within the stroke up to 2 mm of end-stop
   penetration at the nominal stop stiffness (measured up to 0.96 mm: arm inertia ~10 t reduced to the
@@ -263,7 +264,7 @@ def test_oil_is_conserved_through_near_cavitation():
 # Researchers' sweeps far from nominal: wider than the randomisation, still physically sensible.
 # The pump flow is kept at or below nominal (max_motor_speed_rpm <= 3000 at the Table 1 displacements):
 # the relief valves are sized for it, and above it the chamber pressure exceeds the 10 % margin (SPC:
-# 305 bar = 1.27 x at 6000 rpm, 416 bar at 30 cm³/rev) — physics of an undersized valve, not a defect.
+# 297 bar = 1.23 x at 6000 rpm, 395 bar at 30 cm³/rev) — physics of an undersized valve, not a defect.
 far_params = st.fixed_dictionaries({
     "oil.air_fraction": in_range(0.0, 0.05),
     "oil.bulk_modulus": in_range(0.8e9, 2.0e9),
