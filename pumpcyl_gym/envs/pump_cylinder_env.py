@@ -311,7 +311,8 @@ class PumpCylinderEnv(gym.Env):
                info["p_acc"] / PACC_SCALE, info["motor_speed"] / self.max_motor_speed,
                info["x_ref"] / stroke, info["v_ref"] / V_SCALE, *preview,
                (info["x_ref"] - info["x"]) / ERROR_SCALE]
-        return np.clip(np.asarray(obs, dtype=np.float32), self.observation_space.low, self.observation_space.high)
+        space = self.observation_space
+        return np.clip(np.asarray(obs, dtype=np.float32), space.low, space.high)
 
     # --- rendering ---------------------------------------------------------------------------------
     def render(self):

@@ -30,7 +30,12 @@ class Bench:
         self.x, self.v = float(x0), 0.0
 
     def _force(self, t, x, v):
-        f = float(self.external_force(t, x, v))
+        value = self.external_force(t, x, v)
+        try:
+            f = float(value)
+        except (TypeError, ValueError):
+            raise ValueError(f"external_force({t}, {x}, {v}) returned {value!r}; it must be a finite force "
+                             f"in N (a float)") from None
         if not math.isfinite(f):
             raise ValueError(f"external_force({t}, {x}, {v}) returned {f!r}; it must be a finite force in N")
         return f
