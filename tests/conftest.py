@@ -18,16 +18,21 @@ def ff_p_controller(env_unwrapped, gain_rpm_per_mm=50.0):
     return act
 
 
-def run_closed_loop(env, seed=0, options=None, record=("x", "v", "p_A", "p_B", "p_acc", "quadrant")):
-    """Run one episode with ff_p_controller; returns dict of arrays of the recorded info keys."""
+def run_closed_loop(env, seed=0, options=None, record=("x", "v", "p_A", "p_B", "p_acc", "quadrant"), policy=None):
+    """Run one episode; returns dict of arrays of the recorded info keys (and the final info).
+
+    `policy(obs, info) -> action` defaults to :func:`ff_p_controller`.
+    """
     obs, info = env.reset(seed=seed, options=options)
-    act = ff_p_controller(env.unwrapped)
+    if policy is None:
+        act = ff_p_controller(env.unwrapped)
+        policy = lambda obs, info: act(info)  # noqa: E731
     out = {k: [info[k]] for k in record}
     done = False
     while not done:
-        obs, r, term, trunc, info = env.step(act(info))
-        for k in record:
-            out[k].append(info[k])
+        obs, _, term, trunc, info = env.step(policy(obs, info))
+        for k, values in out.items():
+            values.append(info[k])
         done = term or trunc
     out = {k: np.asarray(v) for k, v in out.items()}
     out["final_info"] = info

@@ -246,33 +246,20 @@ def _run_paper_controller(env):
     """The paper profile under the paper's controller (agents 'td-ff-pid'), as in the paper's Sec. 4."""
     import agents
     agent = agents.make_agent("td-ff-pid", env)
-    obs, info = env.reset(seed=0)
     agent.reset()
-    out = {k: [info[k]] for k in ("x", "p_A", "p_B")}
-    done = False
-    while not done:
-        obs, r, term, trunc, info = env.step(agent.act(obs, info))
-        for k in out:
-            out[k].append(info[k])
-        done = term or trunc
-    out = {k: np.asarray(v) for k, v in out.items()}
-    out["final_info"] = info
-    return out
+    return run_closed_loop(env, record=("x", "p_A", "p_B"), policy=agent.act)
 
 
 def _run_open_loop_paper(env):
     """The paper profile driven open loop by its speed feedforward (Table 3 gain × v_ref): the
     motor command sequence is fixed, so only the numerics can move the trajectory."""
     u = env.unwrapped
-    obs, info = env.reset(seed=0)
     disp = u.params.pump.displacement_spc if u.circuit == "SPC" else u.params.pump.displacement_dpc_a
-    out = {k: [info[k]] for k in ("x", "p_A", "p_B")}
-    for k in range(u.n_steps):
-        rpm = u._v_ref[k] * u.params.area_a / disp * 60.0
-        obs, r, term, trunc, info = env.step(np.array([rpm / u.max_motor_speed_rpm], dtype=np.float32))
-        for key in out:
-            out[key].append(info[key])
-    return {k: np.asarray(v) for k, v in out.items()}
+
+    def feedforward(obs, info):
+        rpm = u._v_ref[u._k] * u.params.area_a / disp * 60.0
+        return np.array([rpm / u.max_motor_speed_rpm], dtype=np.float32)
+    return run_closed_loop(env, record=("x", "p_A", "p_B"), policy=feedforward)
 
 
 @pytest.mark.slow
