@@ -177,6 +177,23 @@ class ExcavatorParams:
     arm_cylinder_retracted_length: float = _p(0.72, "m", "assumption: pin-to-pin length at x = 0",
                                               low=0.0, low_open=True)
     payload_mass: float = _p(0.0, "kg", "the paper's profile is run without payload; randomised", low=0.0)
+    cog_fraction: float = _p(0.45, "-", "assumption: centre of gravity of each link at this fraction of its "
+                             "length from its proximal pivot (slender links, heavier near the pivot)",
+                             low=0.0, high=1.0)
+    boom_cylinder_base: tuple = field(default=(0.15, -0.35), metadata={
+        "unit": "m", "source": "assumption: base pin of the locked boom cylinder, world (x, y) from the boom "
+        "foot", "low": None, "high": None, "low_open": False, "high_open": False})
+    boom_cylinder_rod: tuple = field(default=(0.81, -0.12), metadata={
+        "unit": "m", "source": "assumption: rod pin of the locked boom cylinder, (along, normal) in the boom "
+        "frame", "low": None, "high": None, "low_open": False, "high_open": False})
+    bucket_cylinder_base: tuple = field(default=(0.15, 0.12), metadata={
+        "unit": "m", "source": "assumption: base pin of the locked bucket cylinder, (along, normal) in the arm "
+        "frame", "low": None, "high": None, "low_open": False, "high_open": False})
+    bucket_cylinder_rod: tuple = field(default=(-0.08, 0.10), metadata={
+        "unit": "m", "source": "assumption: rod pin of the locked bucket cylinder, (along, normal) in the "
+        "bucket frame", "low": None, "high": None, "low_open": False, "high_open": False})
+    joint_solver_iterations: int = _p(20, "-", "assumption: pymunk constraint iterations for the joint "
+                                      "reactions", low=1)
 
 
 @dataclass(frozen=True)
@@ -191,6 +208,9 @@ class NumericsParams:
                                  low=1e-7, high=1e-2)
     mechanism_step: float = _p(2.5e-3, "s", "assumption: pymunk step and hydraulics-mechanism coupling "
                                "interval; the convergence test halves it", low=1e-6, high=0.05)
+    friction_sign_speed: float = _p(1.0, "rad/s", "assumption: the sign of the pump friction torque (Eq. 23) "
+                                    "is smoothed as tanh(ω/ω_s); 1 rad/s ≈ 10 rpm, far below working speeds",
+                                    low=0.0, low_open=True)
 
 
 SECTIONS = {

@@ -6,10 +6,6 @@ import numpy as np
 from . import layout as L
 from .layout import SPC
 
-# Smoothing speed of the friction-torque sign (tanh(ω/ω_s)); 1 rad/s ≈ 10 rpm, far below working speeds.
-FRICTION_SIGN_SMOOTHING = 1.0  # rad/s, assumption
-
-
 def pump_units(params, circuit: int):
     """[(displacement per rev, m³), ...] of the unit(s) on the shaft: SPC one, DPC (A, B)."""
     pp = params.pump
@@ -47,5 +43,5 @@ def pack(params, circuit: int) -> np.ndarray:
         P[ik] = params.leakage_coefficient(disp)
         P[it0] = pp.friction_torque_0 * scale
         P[ikt] = pp.friction_torque_gain * scale
-    P[L.OMEGA_SMOOTH] = FRICTION_SIGN_SMOOTHING
+    P[L.OMEGA_SMOOTH] = params.numerics.friction_sign_speed
     return P

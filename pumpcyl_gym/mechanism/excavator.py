@@ -8,8 +8,8 @@ boom foot pivot, x forward, y up):
   rod-eye pin R on the arm's rear lever; extending it rotates the arm in (toward the machine);
 - bucket (+ payload): pivoted at the arm tip and held by its locked cylinder (PinJoint).
 
-Masses are the paper's Table 2; each link is a slender body with its centre of gravity at 45 % of
-its length. The payload is a point mass at the bucket's centre of gravity. Gravity makes the load
+Masses are the paper's Table 2; each link is a slender body with its centre of gravity at
+``cog_fraction`` (45 %) of its length. The payload is a point mass at the bucket's centre of gravity. Gravity makes the load
 switch sign mid-stroke: with the cylinder retracted the arm is out in front of the boom tip and its
 weight helps extension (Q1); past the vertical below the boom tip it opposes extension (Q2); on the
 way back it first helps retraction (Q3) and then opposes it (Q4).
@@ -37,14 +37,6 @@ import pymunk
 from ..params import ModelParams
 
 G = 9.80665  # m/s², standard gravity
-COG_FRACTION = 0.45  # centre of gravity along each link from its proximal pivot (assumption)
-SOLVER_ITERATIONS = 20  # pymunk constraint iterations for the joint reactions
-# Locked boom and bucket cylinders (assumption): pin positions, boom cylinder base in world
-# coordinates, the others in the local frame of the body they sit on (x along the link).
-BOOM_CYLINDER_BASE = (0.15, -0.35)
-BOOM_CYLINDER_ROD = (0.45, -0.12)        # × boom_length along, m normal
-BUCKET_CYLINDER_BASE = (0.15, 0.12)      # on the arm
-BUCKET_CYLINDER_ROD = (-0.08, 0.10)      # on the bucket
 
 
 def _rot(v, angle):
@@ -142,13 +134,13 @@ class ExcavatorArm:
         p = self.p
         space = pymunk.Space()
         space.gravity = (0.0, -G)
-        space.iterations = SOLVER_ITERATIONS
+        space.iterations = int(p.joint_solver_iterations)
         base = space.static_body
 
         def body(mass, moment, length, angle, position):
             b = pymunk.Body(mass, moment)
             # pymunk keeps the centre of gravity fixed when it is changed: set it before the pose
-            b.center_of_gravity = (COG_FRACTION * length, 0.0)
+            b.center_of_gravity = (p.cog_fraction * length, 0.0)
             b.angle = angle
             b.position = position
             return b
@@ -158,13 +150,13 @@ class ExcavatorArm:
         arm = body(p.arm_mass, _slender_moment(p.arm_mass, p.arm_length), p.arm_length, self.theta, self._tip)
         bucket = body(p.bucket_mass + self.payload, _slender_moment(p.bucket_mass, p.bucket_length),
                       p.bucket_length, self.theta + self.bucket_rel, arm.local_to_world((p.arm_length, 0.0)))
-        boom_rod = boom.local_to_world((BOOM_CYLINDER_ROD[0] * p.boom_length, BOOM_CYLINDER_ROD[1]))
+        boom_rod = boom.local_to_world(p.boom_cylinder_rod)
         self.joints = {
             "boom_foot": pymunk.PivotJoint(base, boom, (0.0, 0.0)),
-            "boom_cylinder": pymunk.PinJoint(base, boom, BOOM_CYLINDER_BASE, boom.world_to_local(boom_rod)),
+            "boom_cylinder": pymunk.PinJoint(base, boom, p.boom_cylinder_base, boom.world_to_local(boom_rod)),
             "arm_pivot": pymunk.PivotJoint(boom, arm, arm.position),
             "bucket_pivot": pymunk.PivotJoint(arm, bucket, bucket.position),
-            "bucket_cylinder": pymunk.PinJoint(arm, bucket, BUCKET_CYLINDER_BASE, BUCKET_CYLINDER_ROD),
+            "bucket_cylinder": pymunk.PinJoint(arm, bucket, p.bucket_cylinder_base, p.bucket_cylinder_rod),
         }
         space.add(boom, arm, bucket, *self.joints.values())
         self.space, self.boom, self.arm, self.bucket = space, boom, arm, bucket
