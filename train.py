@@ -423,12 +423,25 @@ def train(cfg: dict, argv: list[str] | None = None) -> Path:
     wall = time.time() - t0
     cmd = "python " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv))
     (out / "COMMAND.txt").write_text(
-        f"{cmd}\n\n# steps: {model.num_timesteps}\n# wall time: {wall:.0f} s ({wall / 60:.1f} min), "
+        f"{cmd}\n\n# code: {git_revision()}\n# steps: {model.num_timesteps}\n# wall time: {wall:.0f} s ({wall / 60:.1f} min), "
         f"torch threads {cfg['torch_threads']}, {cfg['n_envs']} envs ({cfg['vec_env']}), {os.cpu_count()} CPU cores\n"
         f"# shipped policy: {src.name}/"
         + (f" (best on VALIDATION_SEEDS by {cfg['eval_metric']})" if src.name == "best" else "") + "\n")
     print(f"wrote {out} ({model.num_timesteps} steps, {wall:.0f} s)", flush=True)
     return out
+
+
+def git_revision() -> str:
+    """The commit the code was at (and whether the working tree had changes), for COMMAND.txt."""
+    import subprocess
+    try:
+        rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True,
+                             timeout=10).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=ROOT,
+                               capture_output=True, text=True, timeout=10).stdout.strip()
+        return f"git {rev}" + (" + uncommitted changes" if dirty else "") if rev else "unknown"
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
 
 
 def main(argv=None) -> int:
