@@ -243,7 +243,7 @@ def evaluate_policy_leaderboard(agent, env, seeds, options=None) -> dict:
 
 
 def make_callbacks(cfg: dict, out: Path, vec_env):
-    from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback
+    from stable_baselines3.common.callbacks import CheckpointCallback
 
     n_envs = int(cfg["n_envs"])
     cbs = []
@@ -353,7 +353,7 @@ def _make_eval_callback_class():
     return _LeaderboardEvalCallback
 
 
-def LeaderboardEvalCallback(cfg, out, freq):  # noqa: N802 - factory keeps SB3 imports lazy
+def LeaderboardEvalCallback(cfg, out, freq):
     return _make_eval_callback_class()(cfg, out, freq)
 
 
@@ -436,9 +436,9 @@ def git_revision() -> str:
     import subprocess
     try:
         rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True,
-                             timeout=10).stdout.strip()
+                             timeout=10, check=False).stdout.strip()
         dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=ROOT,
-                               capture_output=True, text=True, timeout=10).stdout.strip()
+                               capture_output=True, text=True, timeout=10, check=False).stdout.strip()
         return f"git {rev}" + (" + uncommitted changes" if dirty else "") if rev else "unknown"
     except (OSError, subprocess.SubprocessError):
         return "unknown"

@@ -75,7 +75,7 @@ class ObsNormalizer:
         self.epsilon = float(epsilon)
 
     @classmethod
-    def from_vecnormalize(cls, vn) -> "ObsNormalizer | None":
+    def from_vecnormalize(cls, vn) -> ObsNormalizer | None:
         if not getattr(vn, "norm_obs", True):
             return None
         return cls(vn.obs_rms.mean, vn.obs_rms.var, vn.clip_obs, vn.epsilon)
@@ -127,8 +127,8 @@ def set_torch_threads(n: int = 1) -> None:
         import torch
         if torch.get_num_threads() != n:
             torch.set_num_threads(n)
-    except Exception:  # pragma: no cover - torch is an optional dependency
-        pass
+    except ImportError:  # pragma: no cover - torch is an optional dependency
+        return
 
 
 def load_ppo_agent(path: str, env) -> PPOAgent:

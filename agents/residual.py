@@ -37,6 +37,7 @@ def make_base_agent(base, env):
     """The base controller: an agent spec (``"td-ff-pid"``, a gains ``.json`` path) or a dict record
     in the ``baselines/*.json`` format (a frozen copy saved with a trained policy)."""
     import agents
+
     from .td_ff_pid import TdFfPidAgent, ZeroAgent
 
     if isinstance(base, dict):

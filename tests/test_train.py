@@ -18,12 +18,12 @@ pytest.importorskip("stable_baselines3")
 torch = pytest.importorskip("torch")
 torch.set_num_threads(1)
 
-import pumpcyl_gym  # noqa: E402,F401
-import agents  # noqa: E402
-import train  # noqa: E402
-from agents.residual import ResidualWrapper  # noqa: E402
-from pumpcyl_gym.evaluation import metrics as M  # noqa: E402
-from pumpcyl_gym.evaluation.seeds import EVALUATION_SEEDS, TRAINING_SEEDS, VALIDATION_SEEDS  # noqa: E402
+import agents
+import pumpcyl_gym  # noqa: F401
+import train
+from agents.residual import ResidualWrapper
+from pumpcyl_gym.evaluation import metrics as M
+from pumpcyl_gym.evaluation.seeds import EVALUATION_SEEDS, TRAINING_SEEDS, VALIDATION_SEEDS
 
 RANDOM = {"reference": "random", "randomize": True}
 SEED = VALIDATION_SEEDS[-1]
