@@ -23,7 +23,7 @@ def _controller(env):
         agent = agents.make_agent("td-ff-pid", env)
         agent.reset()
         return agent.act, "td-ff-pid"
-    except Exception:  # the agents package is not installed: fall back to FF + P
+    except ImportError:  # the agents package is not installed: fall back to FF + P
         u = env.unwrapped
         disp = u.params.pump.displacement_spc if u.circuit == "SPC" else u.params.pump.displacement_dpc_a
 

@@ -188,19 +188,19 @@ class Invariants:
         rate = self.steps / seconds if seconds > 0 else float("nan")
         lines = [
             f"== {label}",
-            f"   steps {self.steps}  episodes {self.episodes}  "
-            f"terminations (cavitation) {self.terminations}  "
-            f"cavitation clamps {self.clamps}  steps/s {rate:.0f}",
-            f"   chamber pressure max {self.p_max / 1e5:.2f} bar abs "
-            f"({self.p_ratio_max:.3f} x relief+override)"
-            f"   min pressure (A, B, acc) {self.p_min / 1e5:.3f} bar abs",
+            (f"   steps {self.steps}  episodes {self.episodes}  "
+             f"terminations (cavitation) {self.terminations}  "
+             f"cavitation clamps {self.clamps}  steps/s {rate:.0f}"),
+            (f"   chamber pressure max {self.p_max / 1e5:.2f} bar abs "
+             f"({self.p_ratio_max:.3f} x relief+override)"
+             f"   min pressure (A, B, acc) {self.p_min / 1e5:.3f} bar abs"),
             f"   accumulator p {self.p_acc_min / 1e5:.2f}..{self.p_acc_max / 1e5:.2f} bar abs, gas "
             f"{self.gas_min * 1e3:.4f}..{self.gas_max * 1e3:.4f} L, oil {self.oil_min * 1e3:.4f}.."
             f"{self.oil_max * 1e3:.4f} L" + (" (RUN DRY: p_acc fell below the pre-charge)"
                                               if self.oil_min < 0 else ""),
             f"   piston x (state) {self.x_min * 1e3:.4f} mm .. stroke{self.x_over * 1e3:+.4f} mm",
-            f"   oil inventory (Eq. 20, at reference pressure): largest drift in an episode "
-            f"{self.oil_drift_max * 1e6:.2f} cm³ ({self.oil_drift_where})",
+            (f"   oil inventory (Eq. 20, at reference pressure): largest drift in an episode "
+             f"{self.oil_drift_max * 1e6:.2f} cm³ ({self.oil_drift_where})"),
             f"   violations {self.violation_count}",
         ]
         lines += [f"     {v}" for v in self.violations]

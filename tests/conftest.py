@@ -26,7 +26,7 @@ def run_closed_loop(env, seed=0, options=None, record=("x", "v", "p_A", "p_B", "
     obs, info = env.reset(seed=seed, options=options)
     if policy is None:
         act = ff_p_controller(env.unwrapped)
-        policy = lambda obs, info: act(info)  # noqa: E731
+        policy = lambda obs, info: act(info)
     out = {k: [info[k]] for k in record}
     done = False
     while not done:

@@ -140,7 +140,7 @@ def test_same_seed_same_trajectory_across_processes():
     code = _CHILD.format(root=str(ROOT), tests=str(ROOT / "tests"), cases=CASES)
     env = dict(os.environ, PYTHONHASHSEED="12345", PYTHONPATH=str(ROOT))
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, env=env,
-                         timeout=300)
+                         timeout=300, check=False)  # the return code is asserted next
     assert res.returncode == 0, res.stderr[-3000:]
     lines = res.stdout.strip().splitlines()
     assert Path(lines[-2]).resolve() == (ROOT / "pumpcyl_gym" / "__init__.py").resolve()  # this checkout
@@ -179,7 +179,7 @@ def test_copy_is_independent_and_wrapped_env_copies(env_id, mechanism):
 
 @pytest.mark.parametrize("mechanism", ["excavator", "bench"])
 def test_async_vector_env_matches_sync(mechanism):
-    kw = dict(num_envs=3, episode_seconds=0.1, randomize=True, reference="random", mechanism=mechanism)
+    kw = {"num_envs": 3, "episode_seconds": 0.1, "randomize": True, "reference": "random", "mechanism": mechanism}
     rng = np.random.default_rng(8)
     acts = rng.uniform(-1.2, 1.2, (45, 3, 1)).astype(np.float32)  # 45 steps: two autoresets per env
     results = {}

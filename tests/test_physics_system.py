@@ -51,8 +51,8 @@ def paper_run(request, make):
         done = term or trunc
         oil_drift = max(oil_drift, abs(_oil_at_reference(u) - oil0))
         quadrants.append(info["quadrant"])
-    return dict(env=env, u=u, info=info, books=u.system.books(), oil_drift=oil_drift, x0=x0,
-                mech_change=_mechanical_energy(u) - mech0, quadrants=np.array(quadrants), terminated=term)
+    return {"env": env, "u": u, "info": info, "books": u.system.books(), "oil_drift": oil_drift, "x0": x0,
+                "mech_change": _mechanical_energy(u) - mech0, "quadrants": np.array(quadrants), "terminated": term}
 
 
 def test_paper_run_completes_without_cavitation(paper_run):
@@ -165,7 +165,7 @@ def test_bench_steady_velocity_matches_eq1_4_and_9_12(make, env_id, case):
     # a volume at its inlet; a chamber that receives it (Q2: A, Q4: B) gets the same oil mass at its
     # own density, i.e. the volume times rv(p_chamber)/rv(p_inlet) (Eq. 20 volume law).
     o = p.oil
-    rv = lambda pr: oil.relative_volume(pr, o.bulk_modulus, o.air_fraction, o.reference_pressure,  # noqa: E731
+    rv = lambda pr: oil.relative_volume(pr, o.bulk_modulus, o.air_fraction, o.reference_pressure,
                                         o.polytropic_index)
     inlet_a = pb if env_id == "SPC-v0" else pacc   # where the oil for A comes from
     inlet_b = pa if env_id == "SPC-v0" else pacc

@@ -38,8 +38,8 @@ FIELDS = soak.RANDOMIZED_RANGE_FIELDS
 # CI: a fixed (derandomised) set of examples. A deeper local search: PUMPCYL_ROBUSTNESS_SCALE=10 pytest ...
 # multiplies the example counts and draws fresh random examples.
 SCALE = int(os.environ.get("PUMPCYL_ROBUSTNESS_SCALE", "1"))
-HYP = dict(deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
-           derandomize=SCALE == 1, database=None)
+HYP = {"deadline": None, "suppress_health_check": [HealthCheck.too_slow, HealthCheck.data_too_large],
+           "derandomize": SCALE == 1, "database": None}
 
 
 def _assert_clean(inv: soak.Invariants, context=""):

@@ -6,6 +6,7 @@ import numpy as np
 from . import layout as L
 from .layout import SPC
 
+
 def pump_units(params, circuit: int):
     """[(displacement per rev, m³), ...] of the unit(s) on the shaft: SPC one, DPC (A, B)."""
     pp = params.pump

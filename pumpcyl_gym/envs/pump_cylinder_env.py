@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import math
 import numbers
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -37,7 +37,7 @@ def _is_real(value) -> bool:
 
 def _check_flag(name: str, value) -> bool:
     if not isinstance(value, (bool, np.bool_)):
-        raise ValueError(f"{name} = {value!r} must be True or False")
+        raise ValueError(f"{name} = {value!r} must be True or False")  # noqa: TRY004 (bad input is ValueError)
     return bool(value)
 
 
@@ -103,7 +103,7 @@ class PumpCylinderEnv(gym.Env):
     energy_cylinder_in, energy_cylinder_out`` (see README).
     """
 
-    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 25}
+    metadata: ClassVar[dict] = {"render_modes": ["rgb_array", "human"], "render_fps": 25}
 
     def __init__(self, circuit: str = "SPC", control_frequency: float = 200.0, episode_seconds: float = 10.0,
                  max_motor_speed_rpm: float = 3000.0, mechanism: str = "excavator", external_force=None,
@@ -135,7 +135,7 @@ class PumpCylinderEnv(gym.Env):
         self.control_frequency = float(control_frequency)
         self.dt = 1.0 / self.control_frequency
         self.episode_seconds = float(episode_seconds)
-        self.n_steps = int(round(self.episode_seconds * self.control_frequency))
+        self.n_steps = round(self.episode_seconds * self.control_frequency)
         if self.n_steps < 1:
             raise ValueError(f"episode_seconds = {episode_seconds!r} is shorter than one agent step "
                              f"(dt = {self.dt:g} s at control_frequency = {control_frequency!r} Hz)")
@@ -178,7 +178,7 @@ class PumpCylinderEnv(gym.Env):
 
     def _reference_grid(self) -> np.ndarray:
         """Agent-step times of one episode plus the preview horizon, s."""
-        n_grid = self.n_steps + 1 + int(math.ceil(max(self.preview_horizon, default=0.0) / self.dt)) + 1
+        n_grid = self.n_steps + 1 + math.ceil(max(self.preview_horizon, default=0.0) / self.dt) + 1
         return np.arange(n_grid) * self.dt
 
     # --- gymnasium API ------------------------------------------------------------------------------

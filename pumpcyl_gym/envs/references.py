@@ -6,7 +6,6 @@ interpolated from there; velocities are its central differences.
 from __future__ import annotations
 
 import math
-from typing import Callable
 
 import numpy as np
 
