@@ -320,3 +320,23 @@ def test_stiff_bench_damper_is_stable_and_balances_the_hydraulic_force(make, c):
     v = info["v"]  # steady-state LuGre friction: Stribeck curve plus viscous term
     seal = f.coulomb + (f.static - f.coulomb) * math.exp(-(v / f.stribeck_velocity) ** 2) + f.viscous * v
     assert info["hydraulic_force"] == pytest.approx(c * info["v"] + seal, rel=0.03)
+
+
+def test_pymunk_bodies_follow_the_rod_state(make):
+    """The pymunk attachment is posed on the integrator's rod state: its pins measure the same x and v,
+    and its bodies rotate rigidly about the boom tip (the locked boom stays at its angle)."""
+    env = make("SPC-v0", episode_seconds=2.0)
+    obs, info = env.reset(seed=0, options={"reference": "sine"})
+    u = env.unwrapped
+    act = ff_p_controller(u)
+    for _ in range(u.n_steps):
+        obs, r, term, trunc, info = env.step(act(info))
+        x_pins, v_pins = u.mechanism.rod_state()
+        assert x_pins == pytest.approx(u.system.y[L.X], abs=1e-9)
+        assert v_pins == pytest.approx(u.system.y[L.V], abs=1e-9)
+    m = u.mechanism
+    assert m.boom.angle == pytest.approx(m.boom_angle, abs=1e-12)
+    assert m.bucket.angle - m.arm.angle == pytest.approx(m.bucket_rel, abs=1e-12)
+    reactions = m.joint_reactions()
+    assert set(reactions) == {"boom_foot", "boom_cylinder", "arm_pivot", "bucket_pivot", "bucket_cylinder"}
+    assert all(np.isfinite(f) and f > 0 for f in reactions.values())

@@ -16,7 +16,6 @@ Z = 7        # LuGre bristle deflection, m
 SA = 8       # relative poppet opening of the valve between accumulator and A, -
 SB = 9       # relative poppet opening of the valve between accumulator and B, -
 NY = 10
-STATE_NAMES = ("x", "v", "p_A", "p_B", "p_acc", "motor_speed", "motor_accel", "bristle", "poppet_A", "poppet_B")
 
 # --- inputs, constant over one mechanism step -----------------------------------------------------
 U_CMD = 0    # motor speed command, rad/s (already limited)
