@@ -35,6 +35,12 @@ def _p(value: float, unit: str, source: str, *, low: float | None = None, high: 
                                           "low_open": low_open, "high_open": high_open})
 
 
+def _point(value: tuple, source: str):
+    """A documented 2-D point field (m): default (a, b), its source; no range (any finite pair)."""
+    return field(default=value, metadata={"unit": "m", "source": source, "low": None, "high": None,
+                                          "low_open": False, "high_open": False})
+
+
 class ParameterError(ValueError):
     """A parameter value that is physically impossible or unknown."""
 
@@ -168,30 +174,24 @@ class ExcavatorParams:
                            "(randomised)", low=math.radians(-30), high=math.radians(75))
     bucket_angle: float = _p(math.radians(-60.0), "rad", "assumption: bucket angle relative to the arm "
                              "(randomised)", low=math.radians(-150), high=math.radians(30))
-    arm_cylinder_base_offset: tuple = field(default=(0.95, 0.20), metadata={
-        "unit": "m", "source": "assumption: barrel pin on the boom, (along, normal) in the boom frame from "
-        "the boom foot", "low": None, "high": None, "low_open": False, "high_open": False})
-    arm_lever: tuple = field(default=(-0.27, 0.08), metadata={
-        "unit": "m", "source": "assumption: rod-eye pin on the arm's rear lever, (along, normal) in the arm "
-        "frame from the boom-arm pivot", "low": None, "high": None, "low_open": False, "high_open": False})
+    arm_cylinder_base_offset: tuple = _point((0.95, 0.20), "assumption: barrel pin on the boom, (along, "
+                                                           "normal) in the boom frame from the boom foot")
+    arm_lever: tuple = _point((-0.27, 0.08), "assumption: rod-eye pin on the arm's rear lever, (along, "
+                                             "normal) in the arm frame from the boom-arm pivot")
     arm_cylinder_retracted_length: float = _p(0.72, "m", "assumption: pin-to-pin length at x = 0",
                                               low=0.0, low_open=True)
     payload_mass: float = _p(0.0, "kg", "the paper's profile is run without payload; randomised", low=0.0)
     cog_fraction: float = _p(0.45, "-", "assumption: centre of gravity of each link at this fraction of its "
                              "length from its proximal pivot (slender links, heavier near the pivot)",
                              low=0.0, high=1.0)
-    boom_cylinder_base: tuple = field(default=(0.15, -0.35), metadata={
-        "unit": "m", "source": "assumption: base pin of the locked boom cylinder, world (x, y) from the boom "
-        "foot", "low": None, "high": None, "low_open": False, "high_open": False})
-    boom_cylinder_rod: tuple = field(default=(0.81, -0.12), metadata={
-        "unit": "m", "source": "assumption: rod pin of the locked boom cylinder, (along, normal) in the boom "
-        "frame", "low": None, "high": None, "low_open": False, "high_open": False})
-    bucket_cylinder_base: tuple = field(default=(0.15, 0.12), metadata={
-        "unit": "m", "source": "assumption: base pin of the locked bucket cylinder, (along, normal) in the arm "
-        "frame", "low": None, "high": None, "low_open": False, "high_open": False})
-    bucket_cylinder_rod: tuple = field(default=(-0.08, 0.10), metadata={
-        "unit": "m", "source": "assumption: rod pin of the locked bucket cylinder, (along, normal) in the "
-        "bucket frame", "low": None, "high": None, "low_open": False, "high_open": False})
+    boom_cylinder_base: tuple = _point((0.15, -0.35), "assumption: base pin of the locked boom cylinder, "
+                                                      "world (x, y) from the boom foot")
+    boom_cylinder_rod: tuple = _point((0.81, -0.12), "assumption: rod pin of the locked boom cylinder, "
+                                                     "(along, normal) in the boom frame")
+    bucket_cylinder_base: tuple = _point((0.15, 0.12), "assumption: base pin of the locked bucket "
+                                                       "cylinder, (along, normal) in the arm frame")
+    bucket_cylinder_rod: tuple = _point((-0.08, 0.10), "assumption: rod pin of the locked bucket "
+                                                       "cylinder, (along, normal) in the bucket frame")
     joint_solver_iterations: int = _p(20, "-", "assumption: pymunk constraint iterations for the joint "
                                       "reactions", low=1)
 
