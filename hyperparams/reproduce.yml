@@ -3,7 +3,10 @@
 # setting comes from hyperparams/<algo>.yml (section <env>[-residual]). Each (entry, env) trains into
 # runs/reproduce/<folder>/seed<k> and is installed into baselines/<folder>/ (best seed chosen on validation
 # seeds), then baselines/<entry>.json is written. --dry-run prints this plan with a wall-time estimate.
-# SAC uses 3 seeds (the issue's minimum for off-policy methods where compute forbids more), PPO 5.
+# SAC uses 3 seeds (the issue's minimum for off-policy methods where compute forbids more), PPO 5. SAC's
+# total_timesteps (150 k) overrides sac.yml's 300 k: at ~330 agent steps/s (one gradient step per 4 env
+# steps) 3 seeds x 2 envs x 300 k would not fit one 2-core working session next to the PPO runs.
+# Residual SAC (`python train.py --algo sac --residual ...`) works but is not shipped.
 ppo:
   algo: ppo
   residual: false
@@ -20,11 +23,6 @@ sac:
   algo: sac
   residual: false
   seeds: [0, 1, 2]
+  total_timesteps: 150000
   folders: {SPC-v0: sac_spc, DPC-v0: sac_dpc}
   description: "pure SAC (hyperparams/sac.yml): the policy commands the motor speed"
-sac-residual:
-  algo: sac
-  residual: true
-  seeds: [0, 1, 2]
-  folders: {SPC-v0: sac_residual_spc, DPC-v0: sac_residual_dpc}
-  description: "residual SAC on td-ff-pid (hyperparams/sac.yml, *-residual): clip(a_td-ff-pid + 0.25 a_policy)"
