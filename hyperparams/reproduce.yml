@@ -3,9 +3,10 @@
 # setting comes from hyperparams/<algo>.yml (section <env>[-residual]). Each (entry, env) trains into
 # runs/reproduce/<folder>/seed<k> and is installed into baselines/<folder>/ (best seed chosen on validation
 # seeds), then baselines/<entry>.json is written. --dry-run prints this plan with a wall-time estimate.
-# SAC uses 3 seeds (the issue's minimum for off-policy methods where compute forbids more), PPO 5. SAC's
-# total_timesteps (150 k) overrides sac.yml's 300 k: at ~330 agent steps/s (one gradient step per 4 env
-# steps) 3 seeds x 2 envs x 300 k would not fit one 2-core working session next to the PPO runs.
+# SAC uses 3 seeds (the issue's minimum for off-policy methods where compute forbids more), PPO 5.
+# total_timesteps here overrides hyperparams/<algo>.yml where compute forbids the full length: the whole
+# plan has to run in one working session on 2 cores (three runs side by side: residual PPO ~390 agent
+# steps/s, SAC ~120, pure PPO ~500). Residual PPO: 300 k instead of 600 k; SAC: 100 k instead of 300 k.
 # Residual SAC (`python train.py --algo sac --residual ...`) works but is not shipped.
 ppo:
   algo: ppo
@@ -17,12 +18,13 @@ ppo-residual:
   algo: ppo
   residual: true
   seeds: [0, 1, 2, 3, 4]
+  total_timesteps: 300000
   folders: {SPC-v0: ppo_residual_spc, DPC-v0: ppo_residual_dpc}
   description: "residual PPO on td-ff-pid (hyperparams/ppo.yml, *-residual): clip(a_td-ff-pid + 0.25 a_policy)"
 sac:
   algo: sac
   residual: false
   seeds: [0, 1, 2]
-  total_timesteps: 150000
+  total_timesteps: 100000
   folders: {SPC-v0: sac_spc, DPC-v0: sac_dpc}
   description: "pure SAC (hyperparams/sac.yml): the policy commands the motor speed"
