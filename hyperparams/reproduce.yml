@@ -4,21 +4,25 @@
 # runs/reproduce/<folder>/seed<k> and is installed into baselines/<folder>/ (best seed chosen on validation
 # seeds), then baselines/<entry>.json is written. --dry-run prints this plan with a wall-time estimate.
 # SAC uses 3 seeds (the issue's minimum for off-policy methods where compute forbids more), PPO 5.
-# total_timesteps here overrides hyperparams/<algo>.yml where compute forbids the full length: the whole
-# plan has to run in one working session on 2 cores (three runs side by side: residual PPO ~390 agent
-# steps/s, SAC ~120, pure PPO ~500). Residual PPO: 300 k instead of 600 k; SAC: 100 k instead of 300 k.
+# total_timesteps and eval_freq here override hyperparams/<algo>.yml where compute forbids the full
+# length: the whole plan has to run in one 3-hour working session on 2 cores, three runs side by side
+# (measured there: residual PPO ~440 agent steps/s, pure PPO ~580, SAC ~100, validation included).
+# Residual PPO: 200 k instead of 600 k steps (it passes td-ff-pid on validation within 100 k);
+# SAC 100 k instead of 300 k; validation every 25-50 k steps.
 # Residual SAC (`python train.py --algo sac --residual ...`) works but is not shipped.
 ppo:
   algo: ppo
   residual: false
   seeds: [0, 1, 2, 3, 4]
+  eval_freq: 50000
   folders: {SPC-v0: ppo_spc, DPC-v0: ppo_dpc}
   description: "pure PPO (hyperparams/ppo.yml): the policy commands the motor speed"
 ppo-residual:
   algo: ppo
   residual: true
   seeds: [0, 1, 2, 3, 4]
-  total_timesteps: 300000
+  total_timesteps: 200000
+  eval_freq: 25000
   folders: {SPC-v0: ppo_residual_spc, DPC-v0: ppo_residual_dpc}
   description: "residual PPO on td-ff-pid (hyperparams/ppo.yml, *-residual): clip(a_td-ff-pid + 0.25 a_policy)"
 sac:
@@ -26,5 +30,6 @@ sac:
   residual: false
   seeds: [0, 1, 2]
   total_timesteps: 100000
+  eval_freq: 25000
   folders: {SPC-v0: sac_spc, DPC-v0: sac_dpc}
   description: "pure SAC (hyperparams/sac.yml): the policy commands the motor speed"

@@ -24,7 +24,7 @@ PLAN_FILE = ROOT / "hyperparams" / "reproduce.yml"
 RUNS = ROOT / "runs" / "reproduce"
 SHIPPED_FILES = ("model.zip", "vecnormalize.pkl", "config.yaml", "policy.json", "base_agent.json", "COMMAND.txt",
                  "eval.csv")
-ENTRY_KEYS = {"algo", "residual", "seeds", "folders", "description", "total_timesteps"}
+ENTRY_KEYS = {"algo", "residual", "seeds", "folders", "description", "total_timesteps", "eval_freq"}
 
 
 def load_plan(path=PLAN_FILE) -> dict:
@@ -47,8 +47,9 @@ def entry_args(entry: dict, env_id: str):
 
     argv = ["--algo", entry["algo"], "--env", env_id, "--residual" if entry.get("residual") else "--no-residual",
             "--no-progress-bar"]
-    if entry.get("total_timesteps"):
-        argv += ["--total-timesteps", str(int(entry["total_timesteps"]))]
+    for key in ("total_timesteps", "eval_freq"):  # the plan's compute-sized overrides of hyperparams/<algo>.yml
+        if entry.get(key):
+            argv += ["--" + key.replace("_", "-"), str(int(entry[key]))]
     return train.build_parser().parse_args(argv), argv
 
 
