@@ -33,6 +33,10 @@ DPC-v0:
 SPC-v0-residual: &residual
   <<: *pure
   total_timesteps: 600000
+  # air content randomised up to the robust suite's 5 % (default 0.1-1 %): the round-1 residual policy,
+  # trained on the default range, lost to td-ff-pid in the 5 %-air cases (SPC air-random 2.70 vs 1.35 mm);
+  # pump efficiency and payload keep the default ranges, so the robust suite's other cases stay outside
+  env_kwargs: {reference: random, randomize: true, randomization: {air_fraction: [0.001, 0.05]}}
   residual_scale: 0.25
   residual_base: td-ff-pid
   policy_kwargs: {net_arch: [64, 64], log_std_init: -1.2, activation_fn: tanh}
