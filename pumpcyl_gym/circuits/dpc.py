@@ -15,9 +15,10 @@ def pumps(pa, pb, pacc, omega, P):
     # a positive shaft speed extends the cylinder through both units (Eq. 21-22)
     q_a = pump.delivered_flow(omega, P[L.PUMP1_DISPLACEMENT], P[L.PUMP1_LEAKAGE], pacc, pa)      # accumulator -> A
     q_b = pump.delivered_flow(omega, P[L.PUMP2_DISPLACEMENT], P[L.PUMP2_LEAKAGE], pb, pacc)      # B -> accumulator
-    torque = (pump.shaft_torque(omega, P[L.PUMP1_DISPLACEMENT], pa - pacc, P[L.PUMP1_FRICTION_TORQUE], P[L.PUMP1_FRICTION_GAIN], P[L.FRICTION_SIGN_SPEED])
-              + pump.shaft_torque(omega, P[L.PUMP2_DISPLACEMENT], pacc - pb, P[L.PUMP2_FRICTION_TORQUE], P[L.PUMP2_FRICTION_GAIN], P[L.FRICTION_SIGN_SPEED]))
-    loss_fric = omega * (pump.friction_torque(omega, pa - pacc, P[L.PUMP1_FRICTION_TORQUE], P[L.PUMP1_FRICTION_GAIN], P[L.FRICTION_SIGN_SPEED])
-                         + pump.friction_torque(omega, pacc - pb, P[L.PUMP2_FRICTION_TORQUE], P[L.PUMP2_FRICTION_GAIN], P[L.FRICTION_SIGN_SPEED]))
+    sign = pump.friction_sign(omega, P[L.FRICTION_SIGN_SPEED])  # one shaft: one speed sign
+    torque_a, friction_a = pump.unit_torques(P[L.PUMP1_DISPLACEMENT], pa - pacc, P[L.PUMP1_FRICTION_TORQUE], P[L.PUMP1_FRICTION_GAIN], sign)
+    torque_b, friction_b = pump.unit_torques(P[L.PUMP2_DISPLACEMENT], pacc - pb, P[L.PUMP2_FRICTION_TORQUE], P[L.PUMP2_FRICTION_GAIN], sign)
+    torque = torque_a + torque_b
+    loss_fric = omega * (friction_a + friction_b)
     loss_leak = P[L.PUMP1_LEAKAGE] * (pa - pacc) ** 2 + P[L.PUMP2_LEAKAGE] * (pacc - pb) ** 2
     return 0.0, q_a, -q_b, torque, loss_fric, loss_leak

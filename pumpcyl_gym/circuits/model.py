@@ -61,18 +61,30 @@ def _valves(pa, pb, pacc, sa, sb, ka, kb, P):
 
 
 @njit(cache=True)
-def bulk(p, P):
-    """B(p) of the oil-air mixture (Eq. 20) at a pressure kept above the cavitation floor, Pa."""
-    return oil.bulk_modulus(max(p, P[L.CAVITATION_PRESSURE]), P[L.OIL_BULK_MODULUS], P[L.AIR_FRACTION], P[L.AIR_REFERENCE_PRESSURE], P[L.AIR_POLYTROPIC_INDEX])
+def node_state(p, P):
+    """(B(p) Pa, V(p)/V0) of the oil-air mixture (Eq. 20 and its volume law) at a node pressure kept
+    above the cavitation floor."""
+    return oil.mixture_state(max(p, P[L.CAVITATION_PRESSURE]), P[L.OIL_BULK_MODULUS], P[L.AIR_FRACTION], P[L.AIR_REFERENCE_PRESSURE], P[L.AIR_POLYTROPIC_INDEX])
 
 
 @njit(cache=True)
-def accumulator_compliance(pacc, P):
+def bulk(p, P):
+    """B(p) of the oil-air mixture (Eq. 20) at a pressure kept above the cavitation floor, Pa."""
+    return node_state(p, P)[0]
+
+
+@njit(cache=True)
+def relative_volume(p, P):
+    """V(p)/V0 of a fixed mass of the oil-air mixture (the volume law of Eq. 20)."""
+    return node_state(p, P)[1]
+
+
+@njit(cache=True)
+def accumulator_compliance(pacc, P, b_acc):
     """C(p) of the accumulator node, m³/Pa: the gas side (−dVg/dp) plus the compressibility of the
-    oil it holds, on the oil side of the diaphragm and in the port volume."""
-    v_oil = P[L.ACC_VOLUME] - accumulator.gas_volume(pacc, P[L.ACC_PRECHARGE], P[L.ACC_VOLUME], P[L.ACC_POLYTROPIC_INDEX], P[L.ACC_MAX_COMPRESSION])
-    return (accumulator.gas_compliance(pacc, P[L.ACC_PRECHARGE], P[L.ACC_VOLUME], P[L.ACC_POLYTROPIC_INDEX], P[L.ACC_MAX_COMPRESSION])
-            + (v_oil + P[L.ACC_PORT_VOLUME]) / bulk(pacc, P))
+    oil it holds (bulk modulus b_acc at pacc, Pa), on the oil side of the diaphragm and in the port volume."""
+    v_gas, c_gas = accumulator.gas_state(pacc, P[L.ACC_PRECHARGE], P[L.ACC_VOLUME], P[L.ACC_POLYTROPIC_INDEX], P[L.ACC_MAX_COMPRESSION])
+    return c_gas + (P[L.ACC_VOLUME] - v_gas + P[L.ACC_PORT_VOLUME]) / b_acc
 
 
 @njit(cache=True)
@@ -85,12 +97,6 @@ def _carry(q, rv_from, rv_to):
     if q >= 0.0:
         return q, q * rv_to / rv_from
     return q * rv_from / rv_to, q
-
-
-@njit(cache=True)
-def relative_volume(p, P):
-    """V(p)/V0 of a fixed mass of the oil-air mixture (the volume law of Eq. 20)."""
-    return oil.relative_volume(max(p, P[L.CAVITATION_PRESSURE]), P[L.OIL_BULK_MODULUS], P[L.AIR_FRACTION], P[L.AIR_REFERENCE_PRESSURE], P[L.AIR_POLYTROPIC_INDEX])
 
 
 @njit(cache=True)
@@ -113,7 +119,9 @@ def rhs(y, P, u, kind, dy, g):
     q_xa += va_in
     q_xb += vb_in
     # node inflows at each node's own density (mass conservation across the branches)
-    rva, rvb, rvacc = relative_volume(pa, P), relative_volume(pb, P), relative_volume(pacc, P)
+    b_a, rva = node_state(pa, P)
+    b_b, rvb = node_state(pb, P)
+    b_acc, rvacc = node_state(pacc, P)
     out_b, in_a1 = _carry(q_ba, rvb, rva)
     out_acc1, in_a2 = _carry(q_xa, rvacc, rva)
     out_acc2, in_b = _carry(q_xb, rvacc, rvb)
@@ -124,9 +132,9 @@ def rhs(y, P, u, kind, dy, g):
 
     # chambers (Eq. 24-25) and accumulator node (Eq. 29)
     vol_a, vol_b = cylinder.chamber_volumes(x, P[L.AREA_A], P[L.AREA_B], P[L.STROKE], P[L.DEAD_VOLUME_A], P[L.DEAD_VOLUME_B])
-    ca = vol_a / bulk(pa, P)
-    cb = vol_b / bulk(pb, P)
-    cacc = accumulator_compliance(pacc, P)
+    ca = vol_a / b_a
+    cb = vol_b / b_b
+    cacc = accumulator_compliance(pacc, P, b_acc)
     dpa = (qa - P[L.AREA_A] * v) / ca
     dpb = (qb + P[L.AREA_B] * v) / cb
     dpacc = qacc / cacc

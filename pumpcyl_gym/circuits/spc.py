@@ -15,7 +15,8 @@ def pumps(pa, pb, pacc, omega, P):
     N·m, friction and leakage losses W."""
     # positive speed moves oil from B to A and extends the cylinder (Eq. 21-22)
     q = pump.delivered_flow(omega, P[L.PUMP1_DISPLACEMENT], P[L.PUMP1_LEAKAGE], pb, pa)
-    torque = pump.shaft_torque(omega, P[L.PUMP1_DISPLACEMENT], pa - pb, P[L.PUMP1_FRICTION_TORQUE], P[L.PUMP1_FRICTION_GAIN], P[L.FRICTION_SIGN_SPEED])
-    loss_fric = omega * pump.friction_torque(omega, pa - pb, P[L.PUMP1_FRICTION_TORQUE], P[L.PUMP1_FRICTION_GAIN], P[L.FRICTION_SIGN_SPEED])
+    sign = pump.friction_sign(omega, P[L.FRICTION_SIGN_SPEED])
+    torque, friction = pump.unit_torques(P[L.PUMP1_DISPLACEMENT], pa - pb, P[L.PUMP1_FRICTION_TORQUE], P[L.PUMP1_FRICTION_GAIN], sign)
+    loss_fric = omega * friction
     loss_leak = P[L.PUMP1_LEAKAGE] * (pa - pb) ** 2
     return q, 0.0, 0.0, torque, loss_fric, loss_leak

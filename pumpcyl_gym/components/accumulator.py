@@ -10,24 +10,28 @@ from numba import njit
 
 
 @njit(cache=True)
-def gas_volume(p, p0, v0, n, ratio):
-    """Gas volume Vg(p), m³ (Eq. 29 solved for Va, clipped to the hard stops)."""
+def gas_state(p, p0, v0, n, ratio):
+    """(gas volume Vg(p) m³, −dVg/dp m³/Pa) from one power (Eq. 29 solved for Va, clipped to the hard
+    stops, where the compliance is zero)."""
     if p <= p0:
-        return v0
+        return v0, 0.0
     vg = v0 * (p0 / p) ** (1.0 / n)
     vmin = v0 / ratio
-    return max(vmin, vg)
+    if vg <= vmin:
+        return vmin, 0.0
+    return vg, vg / (n * p)
+
+
+@njit(cache=True)
+def gas_volume(p, p0, v0, n, ratio):
+    """Gas volume Vg(p), m³ (Eq. 29 solved for Va, clipped to the hard stops)."""
+    return gas_state(p, p0, v0, n, ratio)[0]
 
 
 @njit(cache=True)
 def gas_compliance(p, p0, v0, n, ratio):
     """−dVg/dp, m³/Pa: zero on the hard stops."""
-    if p <= p0:
-        return 0.0
-    vg = v0 * (p0 / p) ** (1.0 / n)
-    if vg <= v0 / ratio:
-        return 0.0
-    return vg / (n * p)
+    return gas_state(p, p0, v0, n, ratio)[1]
 
 
 @njit(cache=True)

@@ -19,14 +19,22 @@ from numba import njit
 
 
 @njit(cache=True)
+def mixture_state(p, bf, x0, p0, n):
+    """(B(p) in Pa, V(p)/V0) of the oil-air mixture at absolute pressure p (Pa): Eq. 20 and its volume
+    law from one exponential and one power (the right-hand side needs both at every node)."""
+    liquid = (1.0 - x0) * math.exp(-(p - p0) / bf)
+    air = x0 * (p0 / p) ** (1.0 / n)
+    rv = liquid + air
+    return rv / (liquid / bf + air / (n * p)), rv
+
+
+@njit(cache=True)
 def bulk_modulus(p, bf, x0, p0, n):
     """Effective bulk modulus B(p) of the oil-air mixture (Eq. 20), Pa. p absolute, Pa."""
-    e = math.exp(-(p - p0) / bf)
-    air = x0 * (p0 / p) ** (1.0 / n)
-    return ((1.0 - x0) * e + air) / ((1.0 - x0) * e / bf + air / (n * p))
+    return mixture_state(p, bf, x0, p0, n)[0]
 
 
 @njit(cache=True)
 def relative_volume(p, bf, x0, p0, n):
     """V(p)/V0 of a fixed mass of mixture (the volume law behind Eq. 20), dimensionless."""
-    return (1.0 - x0) * math.exp(-(p - p0) / bf) + x0 * (p0 / p) ** (1.0 / n)
+    return mixture_state(p, bf, x0, p0, n)[1]

@@ -16,15 +16,26 @@ def delivered_flow(omega, v_rad, k_hp, p_in, p_out):
 
 
 @njit(cache=True)
-def friction_torque(omega, dp, t0, k_tp, omega_smooth):
-    """Friction torque opposing rotation (Eq. 23), N·m: (T0 + KTP·|Δp|)·sgn(ω).
+def friction_sign(omega, omega_smooth):
+    """sgn(ω) of Eq. 23 smoothed as tanh(ω/omega_smooth), so the model stays Lipschitz at standstill."""
+    return math.tanh(omega / omega_smooth)
 
-    sgn is smoothed as tanh(ω/omega_smooth) so the model stays Lipschitz at standstill.
-    """
-    return (t0 + k_tp * abs(dp)) * math.tanh(omega / omega_smooth)
+
+@njit(cache=True)
+def unit_torques(v_rad, dp, t0, k_tp, sign):
+    """(shaft torque Eq. 31 divided by ω, friction torque Eq. 23) of a unit, N·m, given the smoothed
+    sign of its speed (:func:`friction_sign`, shared by the units on one shaft). dp = p_out − p_in."""
+    fr = (t0 + k_tp * abs(dp)) * sign
+    return v_rad * dp + fr, fr
+
+
+@njit(cache=True)
+def friction_torque(omega, dp, t0, k_tp, omega_smooth):
+    """Friction torque opposing rotation (Eq. 23), N·m: (T0 + KTP·|Δp|)·sgn(ω), sgn smoothed."""
+    return unit_torques(0.0, dp, t0, k_tp, friction_sign(omega, omega_smooth))[1]
 
 
 @njit(cache=True)
 def shaft_torque(omega, v_rad, dp, t0, k_tp, omega_smooth):
     """Torque the shaft must supply (Eq. 31 divided by ω), N·m. dp = p_out − p_in."""
-    return v_rad * dp + friction_torque(omega, dp, t0, k_tp, omega_smooth)
+    return unit_torques(v_rad, dp, t0, k_tp, friction_sign(omega, omega_smooth))[0]
