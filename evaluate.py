@@ -66,10 +66,15 @@ def main(argv=None) -> int:
     board = run_leaderboard(specs, envs, suites, quick=args.quick, workers=args.workers, make_agent=agents.make_agent,
                             seed_groups=groups)
     board["notes"] = _record_notes(specs)
+    from pumpcyl_gym.evaluation.goals import goals_markdown, learned_goals
+    board["goals"] = learned_goals(board, learned_kinds(specs))
     print_table(board)
     from pumpcyl_gym.evaluation.leaderboard import statistics_markdown
-    print("\n".join(statistics_markdown(board)))
+    print("\n".join(statistics_markdown(board) + goals_markdown(board["goals"])))
     written = write_outputs(board, out, plots=not args.no_plots)
+    if not args.quick and not args.no_seeds and groups:  # learning curves and compute of the shipped entries
+        from training.report import write_report
+        written += write_report(out)
     for p in written:
         print(f"wrote {p}")
     print(f"leaderboard ({'quick' if args.quick else 'full'} suites, envs {', '.join(envs)}, suites "
@@ -106,6 +111,28 @@ def _record_notes(specs) -> dict:
             if rec.get("trained_on_previous_physics"):
                 notes[s] = "trained on the previous physics (before the round-2 POCV and seal-friction changes)"
     return notes
+
+
+def learned_kinds(specs) -> dict:
+    """``{spec: "pure" | "residual"}`` for the learned (SB3) baselines among ``specs``."""
+    import agents
+
+    out = {}
+    for s in specs:
+        if s in agents.baseline_specs():
+            rec = agents.load_baseline(s)
+            if rec.get("kind") in ("sb3", "ppo"):
+                out[s] = "residual" if rec.get("residual", "residual" in rec.get("name", s)) else "pure"
+        elif s.startswith(("sb3:", "ppo:")):  # the policy folder's config.yaml (a multi-seed folder: its best seed)
+            import yaml
+
+            from agents.sb3 import read_seeds_file
+            path = Path(s.split(":", 1)[1])
+            doc = read_seeds_file(path) if path.is_dir() else None
+            cfg_file = (path / doc["best"] if doc else path) / "config.yaml"
+            if cfg_file.exists():
+                out[s] = "residual" if (yaml.safe_load(cfg_file.read_text()) or {}).get("residual") else "pure"
+    return out
 
 
 def seed_groups(specs, envs) -> dict:

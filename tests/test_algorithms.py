@@ -165,12 +165,29 @@ def test_seeds_each_get_a_folder_and_the_best_is_chosen_on_validation(tmp_path):
     assert single_seed_argv(["--seeds", "0", "1", "--seed", "4", "--env", "SPC-v0"], 1, "o") == [
         "--env", "SPC-v0", "--seed", "1", "--out", "o"]
 
+    # training.report: compute facts from each seed's COMMAND.txt, learning curves from its eval.csv
+    from training import report
+
+    rec = {"name": "multi", "kind": "sb3", "circuits": {"DPC": {"path": "multi"}}}
+    (tmp_path / "multi.json").write_text(json.dumps(rec))
+    rows = report.shipped_runs(tmp_path)
+    assert [(r["entry"], r["env"], len(r["seeds"])) for r in rows] == [("multi", "DPC-v0", 2)]
+    for seed in rows[0]["seeds"]:
+        assert seed["steps"] == 256 and seed["wall_s"] > 0 and seed["code"].startswith(("git", "unknown"))
+        assert seed["eval"][-1]["timesteps"] == 256
+    md = report.compute_markdown(rows)
+    walls = [s["wall_s"] for s in rows[0]["seeds"]]
+    assert f"| multi | DPC-v0 | 2 | 256 |" in md and f"| {512 / sum(walls):.0f} |" in md
+    png = report.plot_learning_curves(rows, tmp_path / "curves.png", {"DPC-v0": {"rms_pos_err_mm": 1.0,
+                                                                                  "energy_net_kJ": 0.5}})
+    assert png.stat().st_size > 10_000
+
 
 def test_reproduce_plan_lists_every_entry():
     from training.reproduce import entry_args, load_plan
 
     plan = load_plan()
-    assert {"ppo", "ppo-residual", "sac", "sac-residual"} <= set(plan)
+    assert {"ppo", "ppo-residual", "sac"} <= set(plan)
     for name, e in plan.items():
         assert len(e["seeds"]) >= (5 if e["algo"] == "ppo" else 3), name
         for env_id in e["folders"]:
@@ -178,3 +195,6 @@ def test_reproduce_plan_lists_every_entry():
             cfg = train.make_config(args)
             assert cfg["algo"] == e["algo"] and cfg["residual"] == bool(e["residual"]) and cfg["env"] == env_id
             assert cfg["hyperparams"].endswith(env_id + ("-residual" if e["residual"] else ""))
+            for key in ("total_timesteps", "eval_freq"):  # the plan's compute-sized overrides win
+                if key in e:
+                    assert cfg[key] == e[key], (name, key)

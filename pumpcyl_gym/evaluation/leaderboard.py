@@ -252,6 +252,7 @@ def _write_tables(board: dict, out_dir: Path) -> None:
            "summaries": board["summaries"], "notes": board.get("notes", {}),
            "seed_stats": board.get("seed_stats", []), "seed_table": board.get("seed_table", []),
            "episode_stats": board.get("episode_stats", []), "stats_note": board.get("stats_note"),
+           "goals": board.get("goals", []),
            "table4": [{"agent": a, "env": e, "phases": t} for a, e, t in table4_rows(board)],
            "episodes": [{k: v for k, v in r.items() if k != "traj"} for r in board["episodes"]]}
     with open(out_dir / "leaderboard.json", "w") as f:
@@ -328,6 +329,8 @@ def markdown(board: dict) -> str:
             lines.append(f"| {s.get('rank', '')} | {s['agent']}{mark} | {s['suite']} | {s.get('episodes', '')} | "
                          + " | ".join(fmt(s.get(k), f) for k, _, f in COLUMNS) + " |")
         lines.append("")
+    from .goals import goals_markdown
+    lines += goals_markdown(board.get("goals", []))
     lines += statistics_markdown(board)
     t4 = list(table4_rows(board))
     if t4:
