@@ -177,7 +177,7 @@ def test_seeds_each_get_a_folder_and_the_best_is_chosen_on_validation(tmp_path):
         assert seed["eval"][-1]["timesteps"] == 256
     md = report.compute_markdown(rows)
     walls = [s["wall_s"] for s in rows[0]["seeds"]]
-    assert f"| multi | DPC-v0 | 2 | 256 |" in md and f"| {512 / sum(walls):.0f} |" in md
+    assert "| multi | DPC-v0 | 2 | 256 |" in md and f"| {512 / sum(walls):.0f} |" in md
     png = report.plot_learning_curves(rows, tmp_path / "curves.png", {"DPC-v0": {"rms_pos_err_mm": 1.0,
                                                                                   "energy_net_kJ": 0.5}})
     assert png.stat().st_size > 10_000

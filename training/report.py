@@ -68,18 +68,18 @@ def command_facts(path: Path) -> dict:
     if not path.exists():
         return out
     text = path.read_text()
-    if m := re.search(r"^# steps: (\d+)", text, re.M):
+    if m := re.search(r"^# steps: (\d+)", text, re.MULTILINE):
         out["steps"] = int(m.group(1))
-    if m := re.search(r"^# wall time: ([\d.]+) s \([^)]*\), (.*)$", text, re.M):
+    if m := re.search(r"^# wall time: ([\d.]+) s \([^)]*\), (.*)$", text, re.MULTILINE):
         out["wall_s"], out["setup"] = float(m.group(1)), m.group(2)
-    if m := re.search(r"^# code: (.*)$", text, re.M):
+    if m := re.search(r"^# code: (.*)$", text, re.MULTILINE):
         out["code"] = m.group(1)
     return out
 
 
 def compute_markdown(rows: list[dict]) -> str:
-    lines = ["| entry | env | seeds | steps per seed | wall time per seed (min) | total wall time (h) | "
-             "agent steps/s | setup | code |",
+    lines = [("| entry | env | seeds | steps per seed | wall time per seed (min) | total wall time (h) | "
+             "agent steps/s | setup | code |"),
              "|---|---|---|---|---|---|---|---|---|"]
     total = 0.0
     for r in rows:
@@ -92,10 +92,10 @@ def compute_markdown(rows: list[dict]) -> str:
         lines.append(f"| {r['entry']} | {r['env']} | {len(r['seeds'])} | {statistics.median(steps):,.0f} | "
                      f"{min(walls) / 60:.1f}-{max(walls) / 60:.1f} | {sum(walls) / 3600:.2f} | "
                      f"{sum(steps) / sum(walls):.0f} | {r['seeds'][0]['setup']} | {', '.join(codes)} |")
-    lines += ["", f"Total training wall time: {total / 3600:.2f} h (the runs went three side by side on the 2-core "
+    lines += ["", (f"Total training wall time: {total / 3600:.2f} h (the runs went three side by side on the 2-core "
               "machine, so each got about two thirds of a core; steps/s include the validation episodes). "
               "Reproduce all: `python train.py --reproduce` (plan: `hyperparams/reproduce.yml`; "
-              "`--dry-run` estimates the time here and now)."]
+              "`--dry-run` estimates the time here and now).")]
     return "\n".join(lines) + "\n"
 
 

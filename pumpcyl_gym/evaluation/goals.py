@@ -73,8 +73,8 @@ def goals_markdown(rows: list[dict], reference: str = REFERENCE, energy_toleranc
               f"random suite; *residual*: the best residual policy beats it on the random suite, the robust suite "
               f"and in every 5 %-air case. Best = the entry's row above (its best seed on validation seeds); the "
               f"IQM over all seeds beside it."), "",
-             f"| env | goal | entry | random RMS [mm] (IQM over seeds) | {reference} | net E_el / {reference}'s | "
-             f"robust RMS [mm] vs {reference} | 5 %-air cases RMS [mm] (entry / {reference}) | met |",
+             (f"| env | goal | entry | random RMS [mm] (IQM over seeds) | {reference} | net E_el / {reference}'s | "
+             f"robust RMS [mm] vs {reference} | 5 %-air cases RMS [mm] (entry / {reference}) | met |"),
              "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         iqm = f" ({r['seed_iqm_rms_mm']:.2f})" if r.get("seed_iqm_rms_mm") is not None else ""
