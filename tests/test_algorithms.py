@@ -75,13 +75,13 @@ def test_off_policy_smoke_training_loads_through_sb3(tmp_path, algo, residual):
     assert np.all(np.abs(a) <= 1.0) and np.all(np.isfinite(a))
 
 
-def test_off_policy_resume_from_a_checkpoint_ends_where_the_run_ended(tmp_path):
-    """--resume of a SAC run from its checkpoint (model, replay buffer, envs, RNGs) retraces the run.
-    (DummyVecEnv: a resume over the batched env is not bit-exact yet, for PPO as well; see
-    test_train.py::test_sigint_saves_a_loadable_interrupted_run_and_resume_is_exact.)"""
+@pytest.mark.parametrize("vec_env", ["dummy", "batched"])
+def test_off_policy_resume_from_a_checkpoint_ends_where_the_run_ended(tmp_path, vec_env):
+    """--resume of a SAC run from its checkpoint (model, replay buffer, envs, RNGs) retraces the run, on
+    either vector env (PPO on the batched env: test_train.py::test_sigint_..._resume_is_exact)."""
     from stable_baselines3 import SAC
 
-    out = train.train(tiny(tmp_path, "sac", steps=400, vec_env="dummy"), ["train.py"])
+    out = train.train(tiny(tmp_path, "sac", steps=400, vec_env=vec_env), ["train.py"])
     w0 = torch.nn.utils.parameters_to_vector(SAC.load(str(out / "final" / "model.zip")).policy.parameters())
     for name in ("model.zip", "policy.json"):
         (out / name).unlink()  # as if the run had stopped after the checkpoint
