@@ -884,6 +884,9 @@ def train(cfg: dict, argv: list[str] | None = None) -> Path:
                          f"another --out")
     out.mkdir(parents=True, exist_ok=True)
     cfg = dict(cfg)
+    if cfg["residual"] and cfg["vec_env"] == "batched":  # resolved here so that config.yaml and COMMAND.txt say what runs
+        print("train.py: --residual runs the td-ff-pid base per env in Python: using --vec-env dummy", flush=True)
+        cfg["vec_env"] = "dummy"
     cfg["_base_record"] = base_record(cfg)
     atomic.write_text(out / "config.yaml", yaml.safe_dump(saved_config(cfg), sort_keys=False))
     if cfg["_base_record"] is not None:

@@ -97,6 +97,9 @@ def test_policy_on_wrong_circuit_is_refused(trained):
 def test_residual_policy_loads_and_composes_with_td_ff_pid(trained):
     out = trained["residual"]
     assert (out / "base_agent.json").exists()
+    # the batched default falls back to DummyVecEnv for residual runs, and the records say so
+    assert train._yaml_value((out / "config.yaml").read_text())["vec_env"] == "dummy"
+    assert "2 envs (dummy)" in (out / "COMMAND.txt").read_text()
     env = gym.make("DPC-v0")
     agent = agents.make_agent(f"ppo:{out}", env)
     assert agent.composer is not None
