@@ -75,13 +75,13 @@ def test_off_policy_smoke_training_loads_through_sb3(tmp_path, algo, residual):
     assert np.all(np.abs(a) <= 1.0) and np.all(np.isfinite(a))
 
 
-def test_off_policy_resume_from_a_checkpoint_ends_where_the_run_ended(tmp_path):
-    """--resume of a SAC run from its checkpoint (model, replay buffer, envs, RNGs) retraces the run.
-    (DummyVecEnv: a resume over the batched env is not bit-exact yet, for PPO as well; see
-    test_train.py::test_sigint_saves_a_loadable_interrupted_run_and_resume_is_exact.)"""
+@pytest.mark.parametrize("vec_env", ["dummy", "batched"])
+def test_off_policy_resume_from_a_checkpoint_ends_where_the_run_ended(tmp_path, vec_env):
+    """--resume of a SAC run from its checkpoint (model, replay buffer, envs, RNGs) retraces the run, on
+    either vector env (PPO on the batched env: test_train.py::test_sigint_..._resume_is_exact)."""
     from stable_baselines3 import SAC
 
-    out = train.train(tiny(tmp_path, "sac", steps=400, vec_env="dummy"), ["train.py"])
+    out = train.train(tiny(tmp_path, "sac", steps=400, vec_env=vec_env), ["train.py"])
     w0 = torch.nn.utils.parameters_to_vector(SAC.load(str(out / "final" / "model.zip")).policy.parameters())
     for name in ("model.zip", "policy.json"):
         (out / name).unlink()  # as if the run had stopped after the checkpoint
@@ -165,12 +165,29 @@ def test_seeds_each_get_a_folder_and_the_best_is_chosen_on_validation(tmp_path):
     assert single_seed_argv(["--seeds", "0", "1", "--seed", "4", "--env", "SPC-v0"], 1, "o") == [
         "--env", "SPC-v0", "--seed", "1", "--out", "o"]
 
+    # training.report: compute facts from each seed's COMMAND.txt, learning curves from its eval.csv
+    from training import report
+
+    rec = {"name": "multi", "kind": "sb3", "circuits": {"DPC": {"path": "multi"}}}
+    (tmp_path / "multi.json").write_text(json.dumps(rec))
+    rows = report.shipped_runs(tmp_path)
+    assert [(r["entry"], r["env"], len(r["seeds"])) for r in rows] == [("multi", "DPC-v0", 2)]
+    for seed in rows[0]["seeds"]:
+        assert seed["steps"] == 256 and seed["wall_s"] > 0 and seed["code"].startswith(("git", "unknown"))
+        assert seed["eval"][-1]["timesteps"] == 256
+    md = report.compute_markdown(rows)
+    walls = [s["wall_s"] for s in rows[0]["seeds"]]
+    assert "| multi | DPC-v0 | 2 | 256 |" in md and f"| {512 / sum(walls):.0f} |" in md
+    png = report.plot_learning_curves(rows, tmp_path / "curves.png", {"DPC-v0": {"rms_pos_err_mm": 1.0,
+                                                                                  "energy_net_kJ": 0.5}})
+    assert png.stat().st_size > 10_000
+
 
 def test_reproduce_plan_lists_every_entry():
     from training.reproduce import entry_args, load_plan
 
     plan = load_plan()
-    assert {"ppo", "ppo-residual", "sac", "sac-residual"} <= set(plan)
+    assert {"ppo", "ppo-residual", "sac"} <= set(plan)
     for name, e in plan.items():
         assert len(e["seeds"]) >= (5 if e["algo"] == "ppo" else 3), name
         for env_id in e["folders"]:
@@ -178,3 +195,6 @@ def test_reproduce_plan_lists_every_entry():
             cfg = train.make_config(args)
             assert cfg["algo"] == e["algo"] and cfg["residual"] == bool(e["residual"]) and cfg["env"] == env_id
             assert cfg["hyperparams"].endswith(env_id + ("-residual" if e["residual"] else ""))
+            for key in ("total_timesteps", "eval_freq"):  # the plan's compute-sized overrides win
+                if key in e:
+                    assert cfg[key] == e[key], (name, key)
