@@ -92,8 +92,9 @@ def compute_markdown(rows: list[dict]) -> str:
         lines.append(f"| {r['entry']} | {r['env']} | {len(r['seeds'])} | {statistics.median(steps):,.0f} | "
                      f"{min(walls) / 60:.1f}-{max(walls) / 60:.1f} | {sum(walls) / 3600:.2f} | "
                      f"{sum(steps) / sum(walls):.0f} | {r['seeds'][0]['setup']} | {', '.join(codes)} |")
-    lines += ["", (f"Total training wall time: {total / 3600:.2f} h (the runs went three side by side on the 2-core "
-              "machine, so each got about two thirds of a core; steps/s include the validation episodes). "
+    lines += ["", (f"Total: {total / 3600:.2f} h of run time summed over the runs (the shipped runs went three side by "
+              "side on the 2-core machine, so each got about two thirds of a core; steps/s include the validation "
+              "episodes; the residual runs' setup says batched, they ran on DummyVecEnv: see docs/training.md). "
               "Reproduce all: `python train.py --reproduce` (plan: `hyperparams/reproduce.yml`; "
               "`--dry-run` estimates the time here and now).")]
     return "\n".join(lines) + "\n"
@@ -138,7 +139,7 @@ def plot_learning_curves(rows: list[dict], path: Path, references: dict | None =
         for k, key in enumerate(("rms_pos_err_mm", "energy_net_kJ")):
             ax = axes[k, j]
             if ref is not None:
-                ax.axhline(ref[key], color="k", ls="--", lw=1.2, label="td-ff-pid")
+                ax.axhline(ref[key], color="k", ls="--", lw=1.2, label="td-ff-pid (default randomisation ranges)")
             ax.grid(True, alpha=0.3)
         axes[0, j].set_yscale("log")
         axes[0, j].set_title(f"{env_id}: validation during training (8 episodes)")
