@@ -39,6 +39,8 @@ def main(argv=None) -> int:
     ap.add_argument("--no-plots", action="store_true")
     ap.add_argument("--no-seeds", action="store_true",
                     help="skip the per-seed runs of multi-seed entries (no statistics across seeds)")
+    ap.add_argument("--seeds", action="store_true",
+                    help="with --quick: run every training seed of multi-seed entries too (a full run always does)")
     ap.add_argument("--paper-report", action="store_true", help="write paper_report.md instead of the leaderboard")
     args = ap.parse_args(argv)
 
@@ -61,7 +63,13 @@ def main(argv=None) -> int:
     envs = tuple(dict.fromkeys(args.env or ENV_IDS))
     suites = tuple(dict.fromkeys(args.suite or SUITES))
     out = args.out or default_out(args.quick, envs, suites, args.no_baselines, args.agent)
-    groups = {} if args.no_seeds else seed_groups(specs, envs)
+    if args.seeds and args.no_seeds:
+        ap.error("--seeds and --no-seeds contradict each other")
+    run_seeds = not args.no_seeds and (args.seeds or not args.quick)
+    if args.quick and not run_seeds:
+        print("evaluate.py --quick: multi-seed entries run their best seed only (add --seeds for the statistics "
+              "across seeds)")
+    groups = seed_groups(specs, envs) if run_seeds else {}
     _check_specs(specs, envs, groups)
     board = run_leaderboard(specs, envs, suites, quick=args.quick, workers=args.workers, make_agent=agents.make_agent,
                             seed_groups=groups)

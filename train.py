@@ -1000,7 +1000,7 @@ def write_command(out: Path, cfg: dict, model, run_info: dict, src: Path, sig: s
     if resumed_from is not None:
         lines.append(f"# resumed from {resumed_from.relative_to(out)} with: python train.py --resume {out}")
     lines += [f"# code: {git_revision()}", f"# steps: {model.num_timesteps}",
-              (f"# wall time: {wall:.0f} s ({wall / 60:.1f} min), torch threads {cfg['torch_threads']}, "
+              (f"# wall time: {wall:.1f} s ({wall / 60:.1f} min), torch threads {cfg['torch_threads']}, "
                f"{cfg['n_envs']} envs ({cfg['vec_env']}), {os.cpu_count()} CPU cores"),
               f"# shipped policy: {src.name}/"
               + (f" (best on VALIDATION_SEEDS by {cfg['eval_metric']})" if src.name == "best" else "")]

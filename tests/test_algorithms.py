@@ -173,7 +173,7 @@ def test_seeds_each_get_a_folder_and_the_best_is_chosen_on_validation(tmp_path):
     rows = report.shipped_runs(tmp_path)
     assert [(r["entry"], r["env"], len(r["seeds"])) for r in rows] == [("multi", "DPC-v0", 2)]
     for seed in rows[0]["seeds"]:
-        assert seed["steps"] == 256 and seed["wall_s"] > 0 and seed["code"].startswith(("git", "unknown"))
+        assert seed["steps"] == 256 and seed["wall_s"] >= 0 and seed["code"].startswith(("git", "unknown"))
         assert seed["eval"][-1]["timesteps"] == 256
     md = report.compute_markdown(rows)
     walls = [s["wall_s"] for s in rows[0]["seeds"]]
@@ -181,6 +181,17 @@ def test_seeds_each_get_a_folder_and_the_best_is_chosen_on_validation(tmp_path):
     png = report.plot_learning_curves(rows, tmp_path / "curves.png", {"DPC-v0": {"rms_pos_err_mm": 1.0,
                                                                                   "energy_net_kJ": 0.5}})
     assert png.stat().st_size > 10_000
+
+    # evaluate.py on the multi-seed folder: the entry's row is its best seed, the statistics cover both
+    import evaluate
+
+    ev = tmp_path / "ev"
+    assert evaluate.main(["--quick", "--seeds", "--no-baselines", "--agent", f"sb3:{out}", "--env", "DPC-v0",
+                          "--suite", "random", "--workers", "1", "--no-plots", "--out", str(ev)]) == 0
+    board = json.loads((ev / "leaderboard.json").read_text())
+    assert [(r["entry"], r["seeds"]) for r in board["seed_stats"]] == [(f"sb3:{out}", 2)]
+    assert sorted(t["seed"] for t in board["seed_table"]) == ["seed0", "seed1"]
+    assert [g["goal"] for g in board["goals"]] == []  # no td-ff-pid on this board: no goal to state
 
 
 def test_reproduce_plan_lists_every_entry():

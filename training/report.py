@@ -84,14 +84,15 @@ def compute_markdown(rows: list[dict]) -> str:
     total = 0.0
     for r in rows:
         steps = [s["steps"] for s in r["seeds"] if s["steps"]]
-        walls = [s["wall_s"] for s in r["seeds"] if s["wall_s"]]
+        walls = [s["wall_s"] for s in r["seeds"] if s["wall_s"] is not None]
         if not steps or not walls:
             continue
+        rate = f"{sum(steps) / sum(walls):.0f}" if sum(walls) > 0 else "–"
         total += sum(walls)
         codes = sorted({s["code"] for s in r["seeds"] if s["code"]})
         lines.append(f"| {r['entry']} | {r['env']} | {len(r['seeds'])} | {statistics.median(steps):,.0f} | "
                      f"{min(walls) / 60:.1f}-{max(walls) / 60:.1f} | {sum(walls) / 3600:.2f} | "
-                     f"{sum(steps) / sum(walls):.0f} | {r['seeds'][0]['setup']} | {', '.join(codes)} |")
+                     f"{rate} | {r['seeds'][0]['setup']} | {', '.join(codes)} |")
     lines += ["", (f"Total: {total / 3600:.2f} h of run time summed over the runs (the shipped runs went three side by "
               "side on the 2-core machine, so each got about two thirds of a core; steps/s include the validation "
               "episodes; the residual runs' setup says batched, they ran on DummyVecEnv: see docs/training.md). "
