@@ -75,7 +75,7 @@ def main(argv=None) -> int:
                             seed_groups=groups)
     board["notes"] = _record_notes(specs)
     from pumpcyl_gym.evaluation.goals import goals_markdown, learned_goals
-    board["goals"] = learned_goals(board, learned_kinds(specs))
+    board["goals"] = learned_goals(board, learned_kinds(specs, envs[0]))
     print_table(board)
     from pumpcyl_gym.evaluation.leaderboard import statistics_markdown
     print("\n".join(statistics_markdown(board) + goals_markdown(board["goals"])))
@@ -121,26 +121,15 @@ def _record_notes(specs) -> dict:
     return notes
 
 
-def learned_kinds(specs) -> dict:
-    """``{spec: "pure" | "residual"}`` for the learned (SB3) baselines among ``specs``."""
+def learned_kinds(specs, env_id: str) -> dict:
+    """``{spec: "pure" | "residual"}`` for the learned (SB3) policies among ``specs``, as loaded on ``env_id``."""
     import agents
+    from agents.ppo import PPOAgent
+    from pumpcyl_gym.evaluation.suites import get_env
 
-    out = {}
-    for s in specs:
-        if s in agents.baseline_specs():
-            rec = agents.load_baseline(s)
-            if rec.get("kind") in ("sb3", "ppo"):
-                out[s] = "residual" if rec.get("residual", "residual" in rec.get("name", s)) else "pure"
-        elif s.startswith(("sb3:", "ppo:")):  # the policy folder's config.yaml (a multi-seed folder: its best seed)
-            import yaml
-
-            from agents.sb3 import read_seeds_file
-            path = Path(s.split(":", 1)[1])
-            doc = read_seeds_file(path) if path.is_dir() else None
-            cfg_file = (path / doc["best"] if doc else path) / "config.yaml"
-            if cfg_file.exists():
-                out[s] = "residual" if (yaml.safe_load(cfg_file.read_text()) or {}).get("residual") else "pure"
-    return out
+    env = get_env(env_id)
+    built = {s: agents.make_agent(s, env) for s in specs}
+    return {s: "residual" if a.residual else "pure" for s, a in built.items() if isinstance(a, PPOAgent)}
 
 
 def seed_groups(specs, envs) -> dict:

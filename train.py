@@ -408,6 +408,15 @@ def make_env_fn(cfg: dict, rank: int, snapshot: bytes | None = None, ignore_sign
     return _init
 
 
+def resolve_vec_env(cfg: dict) -> str:
+    """The vector env a run uses (set in ``cfg``): ``batched`` falls back to ``dummy`` for a residual run,
+    whose base agent runs per env in Python."""
+    if cfg["residual"] and cfg["vec_env"] == "batched":
+        print("train.py: --residual runs the td-ff-pid base per env in Python: using --vec-env dummy", flush=True)
+        cfg["vec_env"] = "dummy"
+    return cfg["vec_env"]
+
+
 def make_train_env(cfg: dict, snapshots: list[bytes] | None = None):
     """The training VecEnv (before VecNormalize): ``cfg["n_envs"]`` envs, fresh or restored from the
     pickled ``snapshots`` of a checkpoint. ``vec_env="batched"`` (the default) steps them all in one
@@ -416,14 +425,12 @@ def make_train_env(cfg: dict, snapshots: list[bytes] | None = None):
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor
 
     n = int(cfg["n_envs"])
-    if cfg["vec_env"] == "batched":
-        if not cfg["residual"]:
-            from pumpcyl_gym.evaluation.seeds import TRAINING_SEEDS
-            from pumpcyl_gym.sb3 import BatchedVecEnv
-            if snapshots and len(snapshots) == 1:  # the whole batch, pickled by BatchedVecEnv.snapshot
-                return VecMonitor(pickle.loads(snapshots[0]))
-            return VecMonitor(BatchedVecEnv(cfg["env"], n, episode_seeds=TRAINING_SEEDS, **env_make_kwargs(cfg)))
-        print("train.py: --residual runs the td-ff-pid base per env in Python: using --vec-env dummy", flush=True)
+    if resolve_vec_env(cfg) == "batched":
+        from pumpcyl_gym.evaluation.seeds import TRAINING_SEEDS
+        from pumpcyl_gym.sb3 import BatchedVecEnv
+        if snapshots and len(snapshots) == 1:  # the whole batch, pickled by BatchedVecEnv.snapshot
+            return VecMonitor(pickle.loads(snapshots[0]))
+        return VecMonitor(BatchedVecEnv(cfg["env"], n, episode_seeds=TRAINING_SEEDS, **env_make_kwargs(cfg)))
     subproc = cfg["vec_env"] == "subproc" and n > 1
     fns = [make_env_fn(cfg, i, snapshots[i] if snapshots else None, ignore_signals=subproc) for i in range(n)]
     if subproc:
@@ -884,9 +891,7 @@ def train(cfg: dict, argv: list[str] | None = None) -> Path:
                          f"another --out")
     out.mkdir(parents=True, exist_ok=True)
     cfg = dict(cfg)
-    if cfg["residual"] and cfg["vec_env"] == "batched":  # resolved here so that config.yaml and COMMAND.txt say what runs
-        print("train.py: --residual runs the td-ff-pid base per env in Python: using --vec-env dummy", flush=True)
-        cfg["vec_env"] = "dummy"
+    resolve_vec_env(cfg)  # before config.yaml, so that it and COMMAND.txt say which vector env runs
     cfg["_base_record"] = base_record(cfg)
     atomic.write_text(out / "config.yaml", yaml.safe_dump(saved_config(cfg), sort_keys=False))
     if cfg["_base_record"] is not None:

@@ -58,7 +58,7 @@ def read_eval(path: Path) -> list[dict]:
     if not path.exists():
         return []
     with open(path) as f:
-        return [{k: float(v) if k not in ("best",) else v == "True" for k, v in r.items() if v != ""}
+        return [{k: v == "True" if k == "best" else float(v) for k, v in r.items() if v != ""}
                 for r in csv.DictReader(f)]
 
 

@@ -74,12 +74,6 @@ def bulk(p, P):
 
 
 @njit(cache=True)
-def relative_volume(p, P):
-    """V(p)/V0 of a fixed mass of the oil-air mixture (the volume law of Eq. 20)."""
-    return node_state(p, P)[1]
-
-
-@njit(cache=True)
 def accumulator_compliance(pacc, P, b_acc):
     """C(p) of the accumulator node, m³/Pa: the gas side (−dVg/dp) plus the compressibility of the
     oil it holds (bulk modulus b_acc at pacc, Pa), on the oil side of the diaphragm and in the port volume."""
