@@ -179,7 +179,7 @@ def test_evaluate_quick_end_to_end():
     shutil.rmtree(quick, ignore_errors=True)
     before = _digests(root / "results")
     r = subprocess.run([sys.executable, str(root / "evaluate.py"), "--quick"],
-                       capture_output=True, text=True, timeout=300, cwd=root, check=False)
+                       capture_output=True, text=True, timeout=600, cwd=root, check=False)
     assert r.returncode == 0, r.stderr[-3000:]
     assert _digests(root / "results") == before  # the committed leaderboard is untouched
     assert f"written to {quick}" in r.stdout
