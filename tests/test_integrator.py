@@ -111,3 +111,92 @@ def test_order_two_on_a_linear_system_under_step_halving():
     errors = [_oscillator_error(h) for h in (5e-3, 2.5e-3, 1.25e-3, 6.25e-4)]  # ωh = 0.1 .. 0.0125
     orders = [math.log2(a / b) for a, b in itertools.pairwise(errors)]
     assert all(1.85 < p < 2.15 for p in orders), (errors, orders)
+
+
+# --- the model's sparse Jacobian: structure, grouping, same numbers as the dense one --------------------
+
+def _model_states(env_id, seed, n_steps=300, every=10):
+    """(y, P, u, kind) along a randomised env run under random actions (valves, pilots and end stops in use)."""
+    import gymnasium as gym
+    env = gym.make(env_id, randomize=True, reference="random")
+    env.reset(seed=seed)
+    s, rng = env.unwrapped.system, np.random.default_rng(seed)
+    out = []
+    for k in range(n_steps):
+        env.step(rng.uniform(-1.0, 1.0, 1).astype(np.float32))
+        if k % every == 0:
+            out.append((s.y.copy(), s.P.copy(), s.u.copy(), s.kind))
+    env.close()
+    return out
+
+
+@pytest.mark.parametrize("env_id", ["SPC-v0", "DPC-v0"])
+def test_declared_dependence_covers_every_perturbation_response(env_id):
+    """model.DEPENDS is the rhs's structure: perturbing y_j (tiny, moderate, large) moves only rows it
+    declares; and each declared entry is seen on at least one of the two circuits (checked below)."""
+    seen = np.zeros((L.NY, L.NY), dtype=np.bool_)
+    for y, P, u, kind in _model_states(env_id, seed=11):
+        f0 = integrator.evaluate(y, P, u, kind)[0]
+        for j in range(L.NY):
+            for rel in (1e-7, 1e-3, 0.3):
+                yp = y.copy()
+                yp[j] += rel * max(abs(y[j]), integrator.TYPICAL[j])
+                seen[:, j] |= integrator.evaluate(yp, P, u, kind)[0] != f0
+        if kind == model.DOUBLE_PUMP:  # the constant states: frozen, driving nothing
+            mask = np.zeros(L.NY, dtype=np.bool_)
+            model.constant_states(P, u, mask)
+            assert set(np.flatnonzero(mask)) == {L.KA, L.KB} and f0[L.KA] == f0[L.KB] == 0.0
+            assert not seen[:, mask].any()
+    undeclared = [(L.STATE_NAMES[i], L.STATE_NAMES[j]) for i, j in zip(*np.nonzero(seen & ~model.DEPENDS))]
+    assert not undeclared, f"rows that moved with a column model.DEPENDS leaves out: {undeclared}"
+    _SEEN[env_id] = seen
+
+
+_SEEN: dict = {}
+
+
+def test_every_declared_dependence_is_real():
+    if len(_SEEN) < 2:
+        pytest.skip("needs both circuits' perturbation runs (test above)")
+    never = model.DEPENDS & ~(_SEEN["SPC-v0"] | _SEEN["DPC-v0"])
+    assert not never.any(), [(L.STATE_NAMES[i], L.STATE_NAMES[j]) for i, j in zip(*np.nonzero(never))]
+
+
+def test_column_groups_share_no_row_and_cover_every_column():
+    groups = integrator.column_groups(model.DEPENDS)
+    cols = [j for g in groups for j in g if j >= 0]
+    assert sorted(cols) == list(range(L.NY))
+    for g in groups:
+        members = [j for j in g if j >= 0]
+        rows = model.DEPENDS[:, members].sum(axis=1)
+        assert rows.max() <= 1, f"group {members} shares a row"
+    # with the servo integrated exactly, SPC needs 8 evaluations per Jacobian, DPC 7 (was 10)
+    exact = {L.W, L.WD}
+    assert sum(any(j >= 0 and j not in exact for j in g) for g in groups) == 8
+    assert sum(any(j >= 0 and j not in exact | {L.KA, L.KB} for j in g) for g in groups) == 7
+    dense = integrator.column_groups(np.ones((L.NY, L.NY), dtype=np.bool_))
+    assert dense.shape == (L.NY, 1)
+
+
+DENSE = integrator.make_ros2(model.rhs)  # finite differences column by column, W over all 12 states
+
+
+@pytest.mark.parametrize("env_id", ["SPC-v0", "DPC-v0"])
+@pytest.mark.parametrize("exact_servo", [1.0, 0.0])
+def test_sparse_jacobian_integrates_as_the_dense_one(env_id, exact_servo):
+    """Grouped differences and W over the solved states only are the dense method's arithmetic: over 100
+    mechanism steps under random commands from states along a run the two agree to the bit."""
+    rng = np.random.default_rng(5)
+    worst = 0.0
+    for y, P, u, kind in _model_states(env_id, seed=3, n_steps=200, every=40):
+        u[L.U_SERVO_EXACT] = exact_servo
+        ya, yb = y.copy(), y.copy()
+        ba, bb = np.zeros(L.NG), np.zeros(L.NG)
+        for _ in range(100):
+            u[L.U_CMD] = rng.uniform(-1.0, 1.0) * 300.0
+            integrator.MODEL.advance(ya, P, u, kind, 2.5e-4, 10, ba)
+            DENSE.advance(yb, P, u, kind, 2.5e-4, 10, bb)
+        scale = integrator.TYPICAL + np.abs(yb)
+        worst = max(worst, float(np.max(np.abs(ya - yb) / scale)))
+        assert np.array_equal(ba, bb)
+    assert worst == 0.0  # bit for bit: only exact zeros are left out

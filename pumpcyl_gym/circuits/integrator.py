@@ -25,6 +25,12 @@ and the hydraulics see the exact motor speed at both stage points (t and t + h).
 system with time as an extra state and W's time column set to zero, still order 2 (a W-method); the
 servo rows are left out of W and of the error estimate, so a command step no longer forces small steps.
 
+The finite-difference Jacobian perturbs together the columns that share no row (the right-hand side's
+dependence structure, ``model.DEPENDS``; greedy column colouring after Curtis, Powell and Reid 1974):
+8 evaluations instead of 10 for SPC, 7 for DPC, whose pilot pistons the model declares constant
+(``model.constant_states``); the substitutions with W's factors skip their zero entries. Both leave
+out only exact zeros: the trajectories are the dense method's to the bit (tests/test_integrator.py).
+
 The method is compiled per right-hand side by :func:`make_ros2` (the model's is ``MODEL``, behind
 :func:`advance`); ``tests/test_integrator.py`` compiles it for linear test problems (order 2,
 L-stability). Typical magnitudes and tolerances per state come from the state table of ``layout.py``.
@@ -36,6 +42,7 @@ import numpy as np
 from numba import njit
 
 from . import layout as L
+from . import model
 from .model import bulk, rhs
 
 GAMMA = 1.0 + 1.0 / math.sqrt(2.0)
@@ -48,6 +55,31 @@ ATOL = L.ATOL
 RTOL = 1e-3
 MAX_HALVINGS = 6
 TINY = 1e-200  # |state| below it is set to zero (far below any physical scale of every state)
+
+
+def column_groups(depends: np.ndarray) -> np.ndarray:
+    """Greedy colouring of the Jacobian's columns: groups of columns with disjoint row sets (depends[i, j]:
+    row i may depend on column j), as an (n_groups, max size) int array padded with −1."""
+    groups: list[list[int]] = []
+    rows: list[np.ndarray] = []
+    for j in range(depends.shape[1]):
+        for g, r in zip(groups, rows):
+            if not np.any(r & depends[:, j]):
+                g.append(j)
+                r |= depends[:, j]
+                break
+        else:
+            groups.append([j])
+            rows.append(depends[:, j].copy())
+    out = np.full((len(groups), max(len(g) for g in groups)), -1, dtype=np.int64)
+    for k, g in enumerate(groups):
+        out[k, :len(g)] = g
+    return out
+
+
+@njit(cache=True)
+def _no_constant_states(P, u, mask):
+    """No state is declared constant (the default of :func:`make_ros2`)."""
 
 
 @njit(cache=True)
@@ -70,25 +102,6 @@ def _lu_factor(A, perm, n):
             if m != 0.0:
                 for j in range(k + 1, n):
                     A[i, j] -= m * A[k, j]
-
-
-@njit(cache=True)
-def _lu_solve(A, perm, b, n):
-    """Solve with the factors of :func:`_lu_factor`; the solution overwrites b."""
-    for k in range(n):
-        p = perm[k]
-        if p != k:
-            b[k], b[p] = b[p], b[k]
-    for i in range(n):
-        s = b[i]
-        for j in range(i):
-            s -= A[i, j] * b[j]
-        b[i] = s
-    for i in range(n - 1, -1, -1):
-        s = b[i]
-        for j in range(i + 1, n):
-            s -= A[i, j] * b[j]
-        b[i] = s / A[i, i]
 
 
 @njit(cache=True)
@@ -124,14 +137,59 @@ def _post_step(y, P, book):
 
 
 @njit(cache=True)
-def _factor_w(J, h, W, perm):
-    """W = I − γ·h·J, LU-factorised in place."""
+def _factor_w(J, h, W, perm, nz):
+    """W = I − γ·h·J, LU-factorised in place, with the nonzero pattern of the factors in nz
+    (:func:`_sparsity`) for :func:`_lu_solve_sparse`."""
     n = L.NY
     for i in range(n):
         for j in range(n):
             W[i, j] = -GAMMA * h * J[i, j]
         W[i, i] += 1.0
     _lu_factor(W, perm, n)
+    _sparsity(W, n, nz)
+
+
+@njit(cache=True)
+def _sparsity(A, n, nz):
+    """The columns of the nonzero off-diagonal entries of the LU factors in A (n×n): row i's are
+    nz[nz[i]:nz[i + 1]], those of L (j < i) first, U's (j > i) from nz[n + 1 + i] on; the lists start
+    at nz[2·n + 1]. W is sparse (the model's dependence structure; the rows of states the integrator
+    does not solve for are the identity), so the solves skip most terms."""
+    pos = 2 * n + 1
+    for i in range(n):
+        nz[i] = pos
+        for j in range(i):
+            if A[i, j] != 0.0:
+                nz[pos] = j
+                pos += 1
+        nz[n + 1 + i] = pos
+        for j in range(i + 1, n):
+            if A[i, j] != 0.0:
+                nz[pos] = j
+                pos += 1
+    nz[n] = pos
+
+
+@njit(cache=True)
+def _lu_solve(A, perm, nz, b):
+    """Solve with the factors of :func:`_lu_factor` (the solution overwrites b), over their nonzero
+    entries nz (:func:`_sparsity`) only: the terms left out are exact zeros, so the result is the dense
+    substitution's."""
+    n = L.NY
+    for k in range(n):
+        p = perm[k]
+        if p != k:
+            b[k], b[p] = b[p], b[k]
+    for i in range(n):
+        s = b[i]
+        for q in range(nz[i], nz[n + 1 + i]):
+            s -= A[i, nz[q]] * b[nz[q]]
+        b[i] = s
+    for i in range(n - 1, -1, -1):
+        s = b[i]
+        for q in range(nz[n + 1 + i], nz[i + 1]):
+            s -= A[i, nz[q]] * b[nz[q]]
+        b[i] = s / A[i, i]
 
 
 @njit(cache=True)
@@ -157,7 +215,7 @@ def _servo_transition(h, P, phi):
     phi[3] = e * (c + s * sn)
 
 
-def make_ros2(f):
+def make_ros2(f, depends=None, constant=None):
     """The ROS2 integrator compiled for the right-hand side ``f(y, P, u, kind, dy, g) -> electric power``
     (a numba function with the signature of ``model.rhs``): a namespace with
 
@@ -165,37 +223,69 @@ def make_ros2(f):
     - ``step(y, P, u, kind, h, y_new)``: one ROS2 step with a fresh Jacobian into y_new, returning the
       scaled local error estimate (for tests of the method itself).
 
+    ``depends`` (NY×NY bool, default dense): which state each derivative can depend on, for the grouped
+    finite differences; ``constant(P, u, mask)`` (a numba function, default none): marks the states that
+    stay constant and drive no other state.
+
     ``f`` is a closure constant of the compiled functions, so the call is static (as fast as a module
     global) and numba can cache them; a numba function passed as a runtime argument could not be cached.
     """
-    @njit(cache=True)
-    def _jacobian(y, P, u, kind, f0, J, fp, gp, yp):
-        """Forward-difference Jacobian J = ∂f/∂y at y (f0 = f(y) given)."""
-        n = L.NY
-        exact = u[L.U_SERVO_EXACT] > 0.5
-        for j in range(n):
-            if exact and (j == L.W or j == L.WD):
-                continue
-            d = FD_REL * max(abs(y[j]), TYPICAL[j])
-            for i in range(n):
-                yp[i] = y[i]
-            yp[j] += d
-            f(yp, P, u, kind, fp, gp)
-            for i in range(n):
-                J[i, j] = (fp[i] - f0[i]) / d
-        if exact:  # the servo is integrated exactly (_servo_transition): no rows or columns of its own in W
-            for i in range(n):
-                J[i, L.W] = J[i, L.WD] = J[L.W, i] = J[L.WD, i] = 0.0
+    dep = np.ones((L.NY, L.NY), dtype=np.bool_) if depends is None else np.asarray(depends, dtype=np.bool_)
+    groups = column_groups(dep)
+    n_groups, group_size = groups.shape
+    constant = _no_constant_states if constant is None else constant
 
     @njit(cache=True)
-    def _ros2_stages(y, P, u, kind, h, W, perm, f0, f1, g1, yp, k1, k2, y_new, phi):
+    def _jacobian(y, P, u, kind, f0, J, fp, gp, yp, skip):
+        """Forward-difference Jacobian J = ∂f/∂y at y (f0 = f(y) given), one evaluation per group of
+        columns with disjoint rows; the rows and columns of the skipped states are zero."""
+        n = L.NY
+        for i in range(n):
+            skip[i] = False
+        constant(P, u, skip)
+        if u[L.U_SERVO_EXACT] > 0.5:
+            skip[L.W] = skip[L.WD] = True
+        for c in range(n_groups):
+            for i in range(n):
+                yp[i] = y[i]
+            members = 0
+            for k in range(group_size):
+                j = groups[c, k]
+                if j >= 0:
+                    if skip[j]:
+                        for i in range(n):
+                            J[i, j] = 0.0
+                    else:
+                        yp[j] += FD_REL * max(abs(y[j]), TYPICAL[j])
+                        members += 1
+            if members == 0:
+                continue
+            f(yp, P, u, kind, fp, gp)
+            for k in range(group_size):
+                j = groups[c, k]
+                if j < 0 or skip[j]:
+                    continue
+                d = FD_REL * max(abs(y[j]), TYPICAL[j])
+                if group_size == 1:
+                    for i in range(n):
+                        J[i, j] = (fp[i] - f0[i]) / d
+                else:
+                    for i in range(n):
+                        J[i, j] = (fp[i] - f0[i]) / d if dep[i, j] else 0.0
+        for i in range(n):
+            if skip[i]:
+                for j in range(n):
+                    J[i, j] = 0.0
+
+    @njit(cache=True)
+    def _ros2_stages(y, P, u, kind, h, W, perm, nz, f0, f1, g1, yp, k1, k2, y_new, phi):
         """ROS2 stages from y (f0 = f(y) given) into y_new (with an exact servo: Φ(h) = phi); returns the
         scaled local error estimate."""
         n = L.NY
         exact = u[L.U_SERVO_EXACT] > 0.5
         for i in range(n):
             k1[i] = f0[i]
-        _lu_solve(W, perm, k1, n)
+        _lu_solve(W, perm, nz, k1)
         for i in range(n):
             yp[i] = y[i] + h * k1[i]
         if exact:
@@ -205,7 +295,7 @@ def make_ros2(f):
         f(yp, P, u, kind, f1, g1)
         for i in range(n):
             k2[i] = f1[i] - 2.0 * k1[i]
-        _lu_solve(W, perm, k2, n)
+        _lu_solve(W, perm, nz, k2)
         err = 0.0
         for i in range(n):
             if exact and (i == L.W or i == L.WD):
@@ -237,12 +327,14 @@ def make_ros2(f):
         J, W = np.empty((n, n)), np.empty((n, n))
         perm = np.empty(n, dtype=np.int64)
         phi = np.empty(4)
+        skip = np.empty(n, dtype=np.bool_)
+        nz = np.empty(2 * n + 1 + n * n, dtype=np.int64)
         f(y, P, u, kind, f0, g0)
-        _jacobian(y, P, u, kind, f0, J, fp, gp, yp)
-        _factor_w(J, h, W, perm)
+        _jacobian(y, P, u, kind, f0, J, fp, gp, yp, skip)
+        _factor_w(J, h, W, perm, nz)
         if u[L.U_SERVO_EXACT] > 0.5:
             _servo_transition(h, P, phi)
-        return _ros2_stages(y, P, u, kind, h, W, perm, f0, f1, g1, yp, k1, k2, y_new, phi)
+        return _ros2_stages(y, P, u, kind, h, W, perm, nz, f0, f1, g1, yp, k1, k2, y_new, phi)
 
     @njit(cache=True)
     def ros2_advance(y, P, u, kind, h, n_steps, book):
@@ -268,6 +360,8 @@ def make_ros2(f):
         W = np.empty((n, n))
         perm = np.empty(n, dtype=np.int64)
         phi = np.empty(4)
+        skip = np.empty(n, dtype=np.bool_)
+        nz = np.empty(2 * n + 1 + n * n, dtype=np.int64)
         h_phi = -1.0  # step size phi holds Φ for
         clamps = 0
         total = n_steps * h
@@ -279,15 +373,15 @@ def make_ros2(f):
         while t < total * (1.0 - 1e-12):
             hk = min(h / 2.0 ** level, total - t)
             if h_w < 0.0:
-                _jacobian(y, P, u, kind, f0, J, fp, gp, yp)
+                _jacobian(y, P, u, kind, f0, J, fp, gp, yp, skip)
                 fresh = True
             if hk != h_w:
-                _factor_w(J, hk, W, perm)
+                _factor_w(J, hk, W, perm, nz)
                 h_w = hk
             if hk != h_phi and u[L.U_SERVO_EXACT] > 0.5:
                 _servo_transition(hk, P, phi)
                 h_phi = hk
-            err = _ros2_stages(y, P, u, kind, hk, W, perm, f0, f1, g1, yp, k1, k2, y_new, phi)
+            err = _ros2_stages(y, P, u, kind, hk, W, perm, nz, f0, f1, g1, yp, k1, k2, y_new, phi)
             if err > 1.0:
                 if not fresh:
                     h_w = -1.0  # retry with a Jacobian at this state
@@ -310,7 +404,8 @@ def make_ros2(f):
     return types.SimpleNamespace(advance=ros2_advance, step=ros2_step, rhs=f)
 
 
-MODEL = make_ros2(rhs)  # the integrator of the coupled circuit-cylinder-servo model
+# the integrator of the coupled circuit-cylinder-servo model
+MODEL = make_ros2(rhs, depends=model.DEPENDS, constant=model.constant_states)
 _model_advance = MODEL.advance
 
 

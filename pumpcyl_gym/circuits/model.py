@@ -12,6 +12,7 @@
               bench load linearised in x and v over each mechanism step
     servo:    Eq. 19;  drive: Eq. 32;  powers: Eq. 30-31.
 """
+import numpy as np
 from numba import njit
 
 from ..components import accumulator, cylinder, friction, oil, servo, valves
@@ -91,6 +92,41 @@ def _carry(q, rv_from, rv_to):
     if q >= 0.0:
         return q, q * rv_to / rv_from
     return q * rv_from / rv_to, q
+
+
+def _dependence() -> np.ndarray:
+    """DEPENDS[i, j]: whether dy_i/dt of :func:`rhs` can depend on y_j (its structure, read off the
+    code below; ``tests/test_model_structure.py`` checks it by perturbation). The integrator perturbs
+    columns that share no row together in its finite-difference Jacobian."""
+    rows = {
+        L.X: (L.V,),
+        L.V: (L.X, L.V, L.PA, L.PB, L.Z),                               # Eq. 26, linkage, end stops
+        L.PA: (L.X, L.V, L.PA, L.PB, L.PACC, L.W, L.SA, L.KB),          # Eq. 24: pumps, valve to A, B's pilot
+        L.PB: (L.X, L.V, L.PA, L.PB, L.PACC, L.W, L.SB, L.KA),          # Eq. 25: pumps, valve to B, A's pilot
+        L.PACC: (L.PA, L.PB, L.PACC, L.W, L.SA, L.SB),                  # Eq. 29
+        L.W: (L.WD,),
+        L.WD: (L.W, L.WD),                                              # Eq. 19
+        L.Z: (L.V, L.Z),                                                # LuGre bristles
+        L.SA: (L.PA, L.PACC, L.SA, L.KA),                               # poppet A (Eq. 27-28)
+        L.SB: (L.PB, L.PACC, L.SB, L.KB),
+        L.KA: (L.PA, L.PB, L.PACC, L.KA),                               # pilot piston A, piloted by p_B
+        L.KB: (L.PA, L.PB, L.PACC, L.KB),
+    }
+    dep = np.zeros((L.NY, L.NY), dtype=np.bool_)
+    for i, cols in rows.items():
+        dep[i, list(cols)] = True
+    return dep
+
+
+DEPENDS = _dependence()
+
+
+@njit(cache=True)
+def constant_states(P, u, mask):
+    """Set mask[i] for the states that stay constant and drive no other state under P: the pilot
+    pistons of a circuit without pilot-operated check valves (DPC, P[PILOT_RATIO] = 0)."""
+    if P[L.PILOT_RATIO] <= 0.0:
+        mask[L.KA] = mask[L.KB] = True
 
 
 @njit(cache=True)
