@@ -170,7 +170,7 @@ def _sparsity(A, n, nz):
     nz[n] = pos
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _lu_solve(A, perm, nz, b):
     """Solve with the factors of :func:`_lu_factor` (the solution overwrites b), over their nonzero
     entries nz (:func:`_sparsity`) only: the terms left out are exact zeros, so the result is the dense
@@ -277,7 +277,7 @@ def make_ros2(f, depends=None, constant=None):
                 for j in range(n):
                     J[i, j] = 0.0
 
-    @njit(cache=True)
+    @njit(cache=True, inline="always")
     def _ros2_stages(y, P, u, kind, h, W, perm, nz, f0, f1, g1, yp, k1, k2, y_new, phi):
         """ROS2 stages from y (f0 = f(y) given) into y_new (with an exact servo: Φ(h) = phi); returns the
         scaled local error estimate."""
