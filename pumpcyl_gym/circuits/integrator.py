@@ -221,7 +221,9 @@ def make_ros2(f, depends=None, constant=None):
 
     - ``advance(y, P, u, kind, h, n_steps, book)``: integrate in place (:func:`advance` for the model);
     - ``step(y, P, u, kind, h, y_new)``: one ROS2 step with a fresh Jacobian into y_new, returning the
-      scaled local error estimate (for tests of the method itself).
+      scaled local error estimate (for tests of the method itself);
+    - ``jacobian``, ``stages``, ``groups``: the building blocks, for studies of the step-size control
+      (``studies/step_control.py``).
 
     ``depends`` (NY×NY bool, default dense): which state each derivative can depend on, for the grouped
     finite differences; ``constant(P, u, mask)`` (a numba function, default none): marks the states that
@@ -401,7 +403,8 @@ def make_ros2(f, depends=None, constant=None):
                 level -= 1
         return clamps
 
-    return types.SimpleNamespace(advance=ros2_advance, step=ros2_step, rhs=f)
+    return types.SimpleNamespace(advance=ros2_advance, step=ros2_step, rhs=f, jacobian=_jacobian,
+                                 stages=_ros2_stages, groups=groups)
 
 
 # the integrator of the coupled circuit-cylinder-servo model

@@ -1,0 +1,211 @@
+"""Step-size control study: right-hand-side evaluations per agent step, and the error, of other
+step-size strategies than the shipped one, under uniform random actions on the randomised envs.
+
+    python studies/step_control.py [--steps 400] [--seed 3]
+
+The strategies drive the compiled building blocks of the model's integrator (``integrator.MODEL``:
+Jacobian, ROS2 stages, W factorisation, post-step) from Python, so only the step-size logic differs; the
+``shipped`` strategy reproduces ``integrator.advance`` to the bit (checked on every step). Each run is
+compared with the shipped method at a 16× smaller step (maximum |Δx| and |Δp| over the run). The table
+of docs/speed.md comes from this script.
+"""
+from __future__ import annotations
+
+import argparse
+from dataclasses import dataclass, field
+
+import gymnasium as gym
+import numpy as np
+
+import pumpcyl_gym  # noqa: F401
+from pumpcyl_gym.circuits import integrator as I
+from pumpcyl_gym.circuits import layout as L
+from pumpcyl_gym.circuits import linkage
+from pumpcyl_gym.circuits.model import bulk, rhs
+
+M = I.MODEL
+PRESSURES = (L.PA, L.PB, L.PACC)
+
+
+@dataclass
+class Tally:
+    evals: int = 0
+    steps: int = 0
+    rejected: np.ndarray = field(default_factory=lambda: np.zeros(L.NY))
+
+
+class Work:
+    """The compiled loop's work arrays, and the calls on them that count right-hand-side evaluations."""
+
+    def __init__(self, tally: Tally):
+        n = L.NY
+        self.t = tally
+        self.f0, self.f1, self.fp = np.empty(n), np.empty(n), np.empty(n)
+        self.g0, self.g1, self.gp = np.empty(L.NG), np.empty(L.NG), np.empty(L.NG)
+        self.yp, self.k1, self.k2, self.y_new = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+        self.J, self.W = np.empty((n, n)), np.empty((n, n))
+        self.perm, self.phi = np.empty(n, dtype=np.int64), np.empty(4)
+        self.skip = np.empty(n, dtype=np.bool_)
+        self.nz = np.empty(2 * n + 1 + n * n, dtype=np.int64)
+
+    def f(self, y, P, u, kind):
+        self.t.evals += 1
+        rhs(y, P, u, kind, self.f0, self.g0)
+
+    def jacobian(self, y, P, u, kind):
+        M.jacobian(y, P, u, kind, self.f0, self.J, self.fp, self.gp, self.yp, self.skip)
+        self.t.evals += sum(any(j >= 0 and not self.skip[j] for j in g) for g in M.groups)
+
+    def factor(self, h, u, P):
+        I._factor_w(self.J, h, self.W, self.perm, self.nz)
+        if u[L.U_SERVO_EXACT] > 0.5:
+            I._servo_transition(h, P, self.phi)
+
+    def stage(self, y, P, u, kind, h) -> float:
+        self.t.evals += 1
+        err = M.stages(y, P, u, kind, h, self.W, self.perm, self.nz, self.f0, self.f1, self.g1, self.yp,
+                       self.k1, self.k2, self.y_new, self.phi)
+        if err > 1.0:  # which state's error rejected the step
+            e = np.abs(0.5 * h * (self.k1 + self.k2)) / (I.ATOL + I.RTOL * np.abs(y))
+            for i in PRESSURES:
+                e[i] = abs(0.5 * h * (self.k1[i] + self.k2[i])) / (
+                    I.ATOL[i] * bulk(y[i], P) / P[L.OIL_BULK_MODULUS] + I.RTOL * abs(y[i]))
+            if u[L.U_SERVO_EXACT] > 0.5:
+                e[[L.W, L.WD]] = 0.0
+            self.t.rejected[int(np.argmax(e))] += 1
+        return err
+
+    def accept(self, y, P, book, h):
+        y[:] = self.y_new
+        book += 0.5 * h * (self.g0 + self.g1)
+        I._post_step(y, P, book)
+        self.t.steps += 1
+
+
+def shipped(w: Work, y, P, u, kind, h, n_steps, book, state):
+    """integrator.advance: steps of h, halved on rejection after one retry with a fresh Jacobian."""
+    total, t, level, fresh, h_w = n_steps * h, 0.0, 0, False, -1.0
+    w.f(y, P, u, kind)
+    while t < total * (1.0 - 1e-12):
+        hk = min(h / 2.0 ** level, total - t)
+        if h_w < 0.0:
+            w.jacobian(y, P, u, kind)
+            fresh = True
+        if hk != h_w:
+            w.factor(hk, u, P)
+            h_w = hk
+        err = w.stage(y, P, u, kind, hk)
+        if err > 1.0:
+            if not fresh:
+                h_w = -1.0
+                continue
+            if level < I.MAX_HALVINGS:
+                level += 1
+                continue
+        w.accept(y, P, book, hk)
+        t += hk
+        fresh = False
+        w.f(y, P, u, kind)
+        if err < 0.25 and level > 0:
+            level -= 1
+
+
+def controller(h_max: float, refresh: bool):
+    """A standard step-size controller h ← h·min(2, max(0.2, 0.9·err^-1/2)), the step carried across
+    calls, at most h_max; on rejection a fresh Jacobian first (``refresh``), then a smaller step."""
+    def advance(w: Work, y, P, u, kind, h, n_steps, book, state):
+        total, t, fresh, jac = n_steps * h, 0.0, False, False
+        hc, h_min = state.get("h", h_max), h_max / 64
+        w.f(y, P, u, kind)
+        h_w = -1.0
+        while t < total * (1.0 - 1e-12):
+            hk = min(hc, total - t)
+            if not jac:
+                w.jacobian(y, P, u, kind)
+                jac = fresh = True
+                h_w = -1.0
+            if hk != h_w:
+                w.factor(hk, u, P)
+                h_w = hk
+            err = w.stage(y, P, u, kind, hk)
+            fac = min(2.0, max(0.2, 0.9 * max(err, 1e-10) ** -0.5))
+            if err > 1.0 and hk > h_min * 1.0001:
+                if refresh and not fresh:
+                    jac = False
+                    continue
+                hc = max(hk * fac, h_min)
+                continue
+            w.accept(y, P, book, hk)
+            t += hk
+            fresh = False
+            w.f(y, P, u, kind)
+            if hk == hc:  # a last step cut short by the end of the call does not set the next one
+                hc = min(hc * fac, h_max)
+        state["h"] = hc
+    return advance
+
+
+STRATEGIES = {
+    "shipped (0.25 ms, halving, fresh Jacobian on rejection)": (shipped, None),
+    "controller, h carried, <= 0.25 ms": (controller(2.5e-4, True), None),
+    "controller, h carried, <= 2.5 ms": (controller(2.5e-3, True), 2.5e-3),
+    "controller, <= 2.5 ms, no Jacobian refresh on rejection": (controller(2.5e-3, False), 2.5e-3),
+}
+
+
+def run(env_id: str, advance, h_max, steps: int, seed: int):
+    """(tally, max |Δx| m, max |Δp| Pa against the 16× finer shipped run, exact-replay check)."""
+    kwargs = {"randomize": True, "reference": "random"}
+    env = gym.make(env_id, **kwargs)
+    ref = gym.make(env_id, params={"numerics.integration_step": 2.5e-4 / 16}, **kwargs)
+    env.reset(seed=seed)
+    ref.reset(seed=seed)
+    s, r = env.unwrapped.system, ref.unwrapped.system
+    tally, state = Tally(), {}
+    w = Work(tally)
+    y, book, t = s.y.copy(), s.book.copy(), s.t
+    rng = np.random.default_rng(seed)
+    dx = dp = 0.0
+    exact = True
+    for _ in range(steps):
+        a = rng.uniform(-1.0, 1.0, 1).astype(np.float32)
+        n_mech, dt_mech, n_sub, h = s._step_plan(env.unwrapped.dt)
+        if h_max is not None:
+            n_sub = max(1, round(dt_mech / h_max))
+            h = dt_mech / n_sub
+        u = s.u.copy()
+        env.step(a)
+        ref.step(a)
+        u[L.U_CMD] = s.u[L.U_CMD]
+        for _ in range(n_mech):  # stepping.advance_steps, with the strategy's advance
+            u[L.U_FD] = linkage.pulse(t, s.dist)
+            u[L.U_X0], u[L.U_V0] = y[L.X], y[L.V]
+            advance(w, y, s.P, u, s.kind, h, n_sub, book, state)
+            t += dt_mech
+        exact &= bool(np.array_equal(y, s.y))
+        dx = max(dx, abs(y[L.X] - r.y[L.X]))
+        dp = max(dp, abs(y[L.PA] - r.y[L.PA]), abs(y[L.PB] - r.y[L.PB]))
+    env.close()
+    ref.close()
+    return tally, dx, dp, exact
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--steps", type=int, default=400, help="agent steps per run (5 ms each)")
+    ap.add_argument("--seed", type=int, default=3)
+    args = ap.parse_args()
+    print("| strategy | env | evaluations / accepted steps per agent step | max error x / p | rejections by state |")
+    print("|---|---|---:|---:|---|")
+    for name, (advance, h_max) in STRATEGIES.items():
+        for env_id in ("SPC-v0", "DPC-v0"):
+            tally, dx, dp, exact = run(env_id, advance, h_max, args.steps, args.seed)
+            if name.startswith("shipped") and not exact:
+                raise SystemExit(f"the replica of integrator.advance drifted from it on {env_id}")
+            rej = ", ".join(f"{L.STATE_NAMES[i]} {c / args.steps:.2f}" for i, c in enumerate(tally.rejected) if c)
+            print(f"| {name} | {env_id} | {tally.evals / args.steps:.1f} / {tally.steps / args.steps:.1f} "
+                  f"| {dx * 1e3:.2f} mm / {dp / 1e5:.1f} bar | {rej} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
