@@ -438,6 +438,11 @@ class PumpCylinderEnv(gym.Env):
                 "cost": pressure + end_stop + cavitation}
 
     def _check_action(self, action) -> float:
+        if type(action) is np.ndarray and action.shape == (1,) and action.dtype.kind == "f":  # the usual case
+            a = float(action[0])
+            if not math.isfinite(a):
+                raise ValueError(f"action {action!r} is not finite")
+            return min(max(a, -1.0), 1.0)
         try:
             raw = np.asarray(action)
             if raw.dtype.kind == "O" and all(_is_real(v) for v in raw.flat):
