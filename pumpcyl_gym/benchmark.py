@@ -191,7 +191,8 @@ def main(argv=None):
     ap.add_argument("--ppo-steps", type=int, default=16384, help="PPO timesteps per fps measurement")
     ap.add_argument("--ppo-envs", type=int, default=16)
     ap.add_argument("--no-ppo", dest="ppo", action="store_false")
-    ap.add_argument("--plot", default="docs/speed_scaling.png", help="scaling plot path ('' for none)")
+    ap.add_argument("--plot", default="", help="write the scaling plot there (the README's: docs/speed_scaling.png; "
+                                               "default none, so that a run leaves the checkout as it was)")
     ap.add_argument("--markdown", default="", help="also write the figures as a Markdown table to this file")
     ap.add_argument("--render-frames", type=int, default=500, help="frames per rgb_array measurement (0: none)")
     ap.add_argument("--render-only", action="store_true", help="measure only the rgb_array frames/s")
