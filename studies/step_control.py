@@ -1,7 +1,7 @@
 """Step-size control study: right-hand-side evaluations per agent step, and the error, of other
 step-size strategies than the shipped one, under uniform random actions on the randomised envs.
 
-    python studies/step_control.py [--steps 400] [--seed 3]
+    python studies/step_control.py [--steps 400] [--seeds 3]
 
 The strategies drive the compiled building blocks of the model's integrator (``integrator.MODEL``:
 Jacobian, ROS2 stages, W factorisation, post-step) from Python, so only the step-size logic differs; the
@@ -193,18 +193,22 @@ def run(env_id: str, advance, h_max, steps: int, seed: int):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--steps", type=int, default=400, help="agent steps per run (5 ms each)")
-    ap.add_argument("--seed", type=int, default=3)
+    ap.add_argument("--seeds", type=int, nargs="+", default=[3],
+                    help="env and action seeds; with several, each strategy's figures are listed per seed")
     args = ap.parse_args()
-    print("| strategy | env | evaluations / accepted steps per agent step | max error x / p | rejections by state |")
-    print("|---|---|---:|---:|---|")
+    print("| strategy | env | seed | evaluations / accepted steps per agent step | max error x / p | "
+          "rejections by state |")
+    print("|---|---|---:|---:|---:|---|")
     for name, (advance, h_max) in STRATEGIES.items():
         for env_id in ("SPC-v0", "DPC-v0"):
-            tally, dx, dp, exact = run(env_id, advance, h_max, args.steps, args.seed)
-            if name.startswith("shipped") and not exact:
-                raise SystemExit(f"the replica of integrator.advance drifted from it on {env_id}")
-            rej = ", ".join(f"{L.STATE_NAMES[i]} {c / args.steps:.2f}" for i, c in enumerate(tally.rejected) if c)
-            print(f"| {name} | {env_id} | {tally.evals / args.steps:.1f} / {tally.steps / args.steps:.1f} "
-                  f"| {dx * 1e3:.2f} mm / {dp / 1e5:.1f} bar | {rej} |", flush=True)
+            for seed in args.seeds:
+                tally, dx, dp, exact = run(env_id, advance, h_max, args.steps, seed)
+                if name.startswith("shipped") and not exact:
+                    raise SystemExit(f"the replica of integrator.advance drifted from it on {env_id}")
+                rej = ", ".join(f"{L.STATE_NAMES[i]} {c / args.steps:.2f}"
+                                for i, c in enumerate(tally.rejected) if c)
+                print(f"| {name} | {env_id} | {seed} | {tally.evals / args.steps:.1f} / {tally.steps / args.steps:.1f} "
+                      f"| {dx * 1e3:.2f} mm / {dp / 1e5:.1f} bar | {rej} |", flush=True)
 
 
 if __name__ == "__main__":
