@@ -28,16 +28,9 @@ import math
 
 import numpy as np
 
-from .feedforward import QuadrantDetector, applied_gains
+from .feedforward import applied_gains
 from .registry import circuit_entry, register_agent
-from .td import TrackingDifferentiator
-from .td_ff_pid import (
-    DEFAULT_FORCE_FILTER_TAU,
-    DEFAULT_FORCE_HYSTERESIS,
-    DEFAULT_TD_H0_FACTOR,
-    DEFAULT_TD_R,
-    DEFAULT_V_DEADBAND,
-)
+from .td_ff_pid import env_facts, make_detector, make_td
 
 DEFAULT_OMEGA_C = 2.0    # rad/s, closed-loop tracking bandwidth (the TD and feedforward do the fast part)
 DEFAULT_OMEGA_O = 10.0   # rad/s, observer bandwidth (3-10 × ω_c), well below the ~10 Hz hydro-mechanical mode
@@ -57,16 +50,10 @@ class TdFfAdrcAgent:
     ``td.r``, ``td.h0_factor``, ``adrc.omega_c``, ``adrc.omega_o`` (rad/s), ``detector.*`` (SPC)."""
 
     def __init__(self, config: dict, env, name: str = "td-ff-adrc"):
-        u = env.unwrapped
         self.name = name
-        self.circuit = u.circuit
-        self.dt = float(u.dt)
-        self.n_max = float(u.max_motor_speed_rpm)
-        p = u.params
+        self.circuit, self.dt, self.n_max, p = env_facts(env)
         self.ff_gain = applied_gains(p, self.circuit)  # rpm per m/s = 1/b0
-        td = config.get("td", {})
-        self.td = TrackingDifferentiator(r=td.get("r", DEFAULT_TD_R), h=self.dt,
-                                         h0=self.dt * td.get("h0_factor", DEFAULT_TD_H0_FACTOR))
+        self.td = make_td(config, self.dt)
         adrc = config.get("adrc", {})
         self.omega_c = float(adrc.get("omega_c", DEFAULT_OMEGA_C))
         self.omega_o = float(adrc.get("omega_o", DEFAULT_OMEGA_O))
@@ -74,10 +61,7 @@ class TdFfAdrcAgent:
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"td-ff-adrc adrc.{key} = {value!r} rad/s must be a positive number")
         self.m1, self.m2 = eso_gains(self.omega_o, self.dt)
-        det = config.get("detector", {})
-        self.detector = QuadrantDetector(det.get("v_deadband", DEFAULT_V_DEADBAND),
-                                         det.get("force_hysteresis", DEFAULT_FORCE_HYSTERESIS), p.area_a, p.area_b,
-                                         det.get("filter_tau", DEFAULT_FORCE_FILTER_TAU), self.dt)
+        self.detector = make_detector(config, p, self.dt)
         self.reset()
 
     def reset(self) -> None:

@@ -37,28 +37,39 @@ DEFAULT_DERIVATIVE_TAU = 0.01  # s, filter of the D term
 ZERO_GAINS = {"kp": 0.0, "ki": 0.0, "kd": 0.0}
 
 
+def env_facts(env):
+    """(circuit name, control step s, motor speed limit rpm, ModelParams) of the env a controller drives."""
+    u = env.unwrapped
+    return u.circuit, float(u.dt), float(u.max_motor_speed_rpm), u.params
+
+
+def make_td(config: dict, dt: float) -> TrackingDifferentiator:
+    """The tracking differentiator of a baselines/*.json entry's ``td`` section (defaults above)."""
+    td = config.get("td", {})
+    return TrackingDifferentiator(r=td.get("r", DEFAULT_TD_R), h=dt, h0=dt * td.get("h0_factor", DEFAULT_TD_H0_FACTOR))
+
+
+def make_detector(config: dict, params, dt: float) -> QuadrantDetector:
+    """The quadrant detector (Fig. 7a) of a baselines/*.json entry's ``detector`` section (defaults above)."""
+    det = config.get("detector", {})
+    return QuadrantDetector(det.get("v_deadband", DEFAULT_V_DEADBAND),
+                            det.get("force_hysteresis", DEFAULT_FORCE_HYSTERESIS), params.area_a, params.area_b,
+                            det.get("filter_tau", DEFAULT_FORCE_FILTER_TAU), dt)
+
+
 class TdFfPidAgent:
     """Controller configured by one circuit's entry of a ``baselines/*.json`` file (see baselines/README.md)."""
 
     def __init__(self, config: dict, env, name: str = "td-ff-pid"):
-        u = env.unwrapped
         self.name = name
-        self.circuit = u.circuit
-        self.dt = float(u.dt)
-        self.n_max = float(u.max_motor_speed_rpm)
-        p = u.params
+        self.circuit, self.dt, self.n_max, p = env_facts(env)
         self.cfg = config
         self.use_td = bool(config.get("use_td", True))
         self.use_ff = bool(config.get("use_ff", True))
         self.use_pid = bool(config.get("use_pid", True))
         self.ff_gain = applied_gains(p, self.circuit)  # DPC: one gain for all quadrants (Table 3, ratio ≈ 1)
-        td = config.get("td", {})
-        self.td = TrackingDifferentiator(r=td.get("r", DEFAULT_TD_R), h=self.dt,
-                                         h0=self.dt * td.get("h0_factor", DEFAULT_TD_H0_FACTOR)) if self.use_td else None
-        det = config.get("detector", {})
-        self.detector = QuadrantDetector(det.get("v_deadband", DEFAULT_V_DEADBAND),
-                                         det.get("force_hysteresis", DEFAULT_FORCE_HYSTERESIS), p.area_a, p.area_b,
-                                         det.get("filter_tau", DEFAULT_FORCE_FILTER_TAU), self.dt)
+        self.td = make_td(config, self.dt) if self.use_td else None
+        self.detector = make_detector(config, p, self.dt)
         pid = config.get("pid", {})
         self.pid_gains = {g: dict(pid.get(g, pid.get("q23", ZERO_GAINS))) for g in ("q14", "q23")}
         if not is_switched(self.circuit) or not config.get("switch_pid", True):
