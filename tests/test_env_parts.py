@@ -291,6 +291,23 @@ def test_a_registered_reference_round_trips():
         references.unregister_reference("test-bad")
 
 
+@pytest.mark.parametrize("register, table", [(references.register_reference, references.REFERENCES),
+                                             (mechanisms.register_mechanism, mechanisms.MECHANISMS)])
+def test_registries_refuse_bad_entries_naming_them(register, table):
+    """A bad name, an entry that is not callable and a taken name are refused before anything is stored."""
+    before = dict(table)
+    with pytest.raises(ValueError, match="name '' must be a non-empty string"):
+        register("", lambda *a: None)
+    with pytest.raises(ValueError, match="name 3 must be a non-empty string"):
+        register(3, lambda *a: None)
+    with pytest.raises(ValueError, match=r"'test-x': 42 is not callable; expected \w+\("):
+        register("test-x", 42)
+    taken = next(iter(table))
+    with pytest.raises(ValueError, match=f"'{taken}' is already registered"):
+        register(taken, lambda *a: None)
+    assert table == before
+
+
 def test_a_registered_mechanism_is_used():
     mechanisms.register_mechanism("test-heavy-bench", lambda params, payload_kg, f: Bench(400.0 + payload_kg, f),
                                   external_force=True)

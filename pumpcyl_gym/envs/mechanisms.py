@@ -15,6 +15,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from ..mechanism import Bench, ExcavatorArm
+from .entries import check_new_entry
 
 
 @dataclass(frozen=True)
@@ -30,12 +31,8 @@ def register_mechanism(name: str, factory: Callable, *, external_force: bool = F
                        replace: bool = False) -> None:
     """Register `factory(params, payload_kg, external_force) -> mechanism` as ``mechanism=name``.
     ``external_force=True``: the env passes its ``external_force`` argument on (else it refuses one)."""
-    if not isinstance(name, str) or not name:
-        raise ValueError(f"mechanism name {name!r} must be a non-empty string")
-    if not callable(factory):
-        raise ValueError(f"mechanism {name!r}: factory {factory!r} is not callable")  # noqa: TRY004 (bad input is ValueError)
-    if name in MECHANISMS and not replace:
-        raise ValueError(f"mechanism {name!r} is already registered (pass replace=True to replace it)")
+    check_new_entry("mechanism", name, factory, MECHANISMS, replace,
+                    "factory(params, payload_kg, external_force) -> mechanism")
     MECHANISMS[name] = MechanismEntry(factory, bool(external_force))
 
 

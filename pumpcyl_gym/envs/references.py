@@ -24,6 +24,8 @@ from collections.abc import Callable
 
 import numpy as np
 
+from .entries import check_new_entry
+
 # The paper's profile (Sec. 4, NOTES.md): hold retracted to 1.0 s, extend to 4.73 s, hold to 5.5 s,
 # retract to 9.2 s, hold to 10 s. "Fully retracted/extended" are taken 10 mm inside the end stops
 # so that the targets are positions a controller can hold, not the stops themselves (assumption).
@@ -40,12 +42,7 @@ REFERENCES: dict[str, ReferenceFn] = {}  # name -> fn(t, stroke, rng, randomize)
 def register_reference(name: str, fn: ReferenceFn, *, replace: bool = False) -> ReferenceFn:
     """Register `fn(t, stroke, rng, randomize) -> x_ref (m)` under `name` (usable as ``reference=name``
     and ``reset(options={"reference": name})``). An existing name is refused unless ``replace=True``."""
-    if not isinstance(name, str) or not name:
-        raise ValueError(f"reference name {name!r} must be a non-empty string")
-    if not callable(fn):
-        raise ValueError(f"reference {name!r}: {fn!r} is not callable; expected fn(t, stroke, rng, randomize) -> m")  # noqa: TRY004 (bad input is ValueError)
-    if name in REFERENCES and not replace:
-        raise ValueError(f"reference {name!r} is already registered (pass replace=True to replace it)")
+    check_new_entry("reference", name, fn, REFERENCES, replace, "fn(t, stroke, rng, randomize) -> m")
     REFERENCES[name] = fn
     return fn
 
