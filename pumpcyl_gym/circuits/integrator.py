@@ -139,7 +139,7 @@ def _post_step(y, P, book):
 @njit(cache=True)
 def _factor_w(J, h, W, perm, nz):
     """W = I − γ·h·J, LU-factorised in place, with the nonzero pattern of the factors in nz
-    (:func:`_sparsity`) for :func:`_lu_solve_sparse`."""
+    (:func:`_sparsity`) for :func:`_lu_solve`."""
     n = L.NY
     for i in range(n):
         for j in range(n):
@@ -268,12 +268,8 @@ def make_ros2(f, depends=None, constant=None):
                 if j < 0 or skip[j]:
                     continue
                 d = FD_REL * max(abs(y[j]), TYPICAL[j])
-                if group_size == 1:
-                    for i in range(n):
-                        J[i, j] = (fp[i] - f0[i]) / d
-                else:
-                    for i in range(n):
-                        J[i, j] = (fp[i] - f0[i]) / d if dep[i, j] else 0.0
+                for i in range(n):
+                    J[i, j] = (fp[i] - f0[i]) / d if dep[i, j] else 0.0
         for i in range(n):
             if skip[i]:
                 for j in range(n):

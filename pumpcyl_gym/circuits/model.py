@@ -96,7 +96,7 @@ def _carry(q, rv_from, rv_to):
 
 def _dependence() -> np.ndarray:
     """DEPENDS[i, j]: whether dy_i/dt of :func:`rhs` can depend on y_j (its structure, read off the
-    code below; ``tests/test_model_structure.py`` checks it by perturbation). The integrator perturbs
+    code below; ``tests/test_integrator.py`` checks it by perturbation). The integrator perturbs
     columns that share no row together in its finite-difference Jacobian."""
     rows = {
         L.X: (L.V,),

@@ -64,6 +64,26 @@ def user_reward(fn, info: dict) -> float:
     return float(out)
 
 
+def _action_value(action) -> float:
+    """The single number of an action of any array-like type, checked for being real and of shape (1,)."""
+    try:
+        raw = np.asarray(action)
+        if raw.dtype.kind == "O" and all(_is_real(v) for v in raw.flat):
+            raw = raw.astype(np.float64)  # e.g. a Python int beyond int64
+    except OverflowError:
+        raise ValueError(f"action {action!r} does not fit a float64") from None
+    except (TypeError, ValueError, RuntimeError) as exc:  # RuntimeError: e.g. a tensor that requires grad
+        raise ValueError(f"action {action!r} is not numeric: expected a real array of shape (1,) "
+                         f"({type(exc).__name__}: {exc})") from None
+    if raw.dtype.kind not in "iuf":
+        raise ValueError(f"action {action!r} (dtype {raw.dtype}) is not numeric: expected a real array "
+                         f"of shape (1,)")
+    a = raw.astype(np.float64)
+    if a.shape != (1,):
+        raise ValueError(f"action {action!r} has shape {a.shape}: expected shape (1,)")
+    return float(a[0])
+
+
 def _refuse_after_failure(method):
     """Wrap reset/step: after an exception that left the env changed (any failed reset, a step that
     raised after the physics moved on), the env refuses step() and render() until the next successful
@@ -438,29 +458,14 @@ class PumpCylinderEnv(gym.Env):
                 "cost": pressure + end_stop + cavitation}
 
     def _check_action(self, action) -> float:
+        """The action as a float in [-1, 1]; ValueError naming a non-numeric, misshapen or non-finite one."""
         if type(action) is np.ndarray and action.shape == (1,) and action.dtype.kind == "f":  # the usual case
-            a = float(action[0])
-            if not math.isfinite(a):
-                raise ValueError(f"action {action!r} is not finite")
-            return min(max(a, -1.0), 1.0)
-        try:
-            raw = np.asarray(action)
-            if raw.dtype.kind == "O" and all(_is_real(v) for v in raw.flat):
-                raw = raw.astype(np.float64)  # e.g. a Python int beyond int64
-        except OverflowError:
-            raise ValueError(f"action {action!r} does not fit a float64") from None
-        except (TypeError, ValueError, RuntimeError) as exc:  # RuntimeError: e.g. a tensor that requires grad
-            raise ValueError(f"action {action!r} is not numeric: expected a real array of shape (1,) "
-                             f"({type(exc).__name__}: {exc})") from None
-        if raw.dtype.kind not in "iuf":
-            raise ValueError(f"action {action!r} (dtype {raw.dtype}) is not numeric: expected a real array "
-                             f"of shape (1,)")
-        a = raw.astype(np.float64)
-        if a.shape != (1,):
-            raise ValueError(f"action {action!r} has shape {a.shape}: expected shape (1,)")
-        if not np.isfinite(a[0]):
+            value = float(action[0])
+        else:
+            value = _action_value(action)
+        if not math.isfinite(value):
             raise ValueError(f"action {action!r} is not finite")
-        return float(min(max(a[0], -1.0), 1.0))
+        return min(max(value, -1.0), 1.0)
 
     # --- observation and info -------------------------------------------------------------------------
     def _ref_at(self, t):
