@@ -5,6 +5,7 @@ integrator code as the model (``integrator.make_ros2``). They act on the piston 
 mid-stroke; every other state is still (pressures at 10 bar, servo at rest). The problem parameter
 (λ or ω²) rides in an input slot.
 """
+import functools
 import itertools
 import math
 
@@ -130,10 +131,10 @@ def _model_states(env_id, seed, n_steps=300, every=10):
     return out
 
 
-@pytest.mark.parametrize("env_id", ["SPC-v0", "DPC-v0"])
-def test_declared_dependence_covers_every_perturbation_response(env_id):
-    """model.DEPENDS is the rhs's structure: perturbing y_j (tiny, moderate, large) moves only rows it
-    declares; and each declared entry is seen on at least one of the two circuits (checked below)."""
+@functools.cache
+def _perturbation_response(env_id: str) -> np.ndarray:
+    """seen[i, j]: row i of the rhs moved when y_j was perturbed (tiny, moderate, large) at some state along
+    a randomised run; on DPC also checks that the declared constant states are frozen and drive nothing."""
     seen = np.zeros((L.NY, L.NY), dtype=np.bool_)
     for y, P, u, kind in _model_states(env_id, seed=11):
         f0 = integrator.evaluate(y, P, u, kind)[0]
@@ -147,18 +148,20 @@ def test_declared_dependence_covers_every_perturbation_response(env_id):
             model.constant_states(P, u, mask)
             assert set(np.flatnonzero(mask)) == {L.KA, L.KB} and f0[L.KA] == f0[L.KB] == 0.0
             assert not seen[:, mask].any()
+    return seen
+
+
+@pytest.mark.parametrize("env_id", ["SPC-v0", "DPC-v0"])
+def test_declared_dependence_covers_every_perturbation_response(env_id):
+    """model.DEPENDS is the rhs's structure: perturbing y_j moves only rows it declares."""
+    seen = _perturbation_response(env_id)
     undeclared = [(L.STATE_NAMES[i], L.STATE_NAMES[j]) for i, j in zip(*np.nonzero(seen & ~model.DEPENDS))]
     assert not undeclared, f"rows that moved with a column model.DEPENDS leaves out: {undeclared}"
-    _SEEN[env_id] = seen
-
-
-_SEEN: dict = {}
 
 
 def test_every_declared_dependence_is_real():
-    if len(_SEEN) < 2:
-        pytest.skip("needs both circuits' perturbation runs (test above)")
-    never = model.DEPENDS & ~(_SEEN["SPC-v0"] | _SEEN["DPC-v0"])
+    """Each declared entry of model.DEPENDS moves on at least one of the two circuits."""
+    never = model.DEPENDS & ~(_perturbation_response("SPC-v0") | _perturbation_response("DPC-v0"))
     assert not never.any(), [(L.STATE_NAMES[i], L.STATE_NAMES[j]) for i, j in zip(*np.nonzero(never))]
 
 
