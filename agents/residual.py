@@ -26,11 +26,11 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from pumpcyl_gym.envs.observation import ERROR_SCALE, V_SCALE  # the env's scales of error and velocity
+
 DEFAULT_BASE = "td-ff-pid"
 DEFAULT_SCALE = 0.25
 RESIDUAL_OBS = 3
-ERROR_SCALE = 0.01  # m, as the env's last observation entry
-V_SCALE = 0.3       # m/s, as the env's velocity entry
 
 
 def make_base_agent(base, env):

@@ -36,6 +36,7 @@ import uuid
 import warnings
 
 import numba
+import numpy as np
 from numba.core import caching, errors, event
 
 try:
@@ -306,8 +307,10 @@ def _marker(directory: pathlib.Path) -> pathlib.Path:
 
 
 def compile_model() -> None:
-    """Compile (or load) the model's entry points: one mechanism step of each circuit on the bench."""
+    """Compile (or load) the model's entry points: one mechanism step of each circuit on the bench, and
+    the envs' observation (one row)."""
     from .circuits import CIRCUITS
+    from .envs.observation import observe
     from .mechanism.bench import Bench
     from .params import ModelParams
     from .system import PumpCylinderSystem
@@ -318,6 +321,9 @@ def compile_model() -> None:
         system.step(0.0, params.numerics.mechanism_step)
         system.instantaneous()
         system.gas_energy()
+    grid = np.arange(3.0)
+    observe(np.ones((1, 9)), np.ones((1, 3)), grid, grid.reshape(1, -1), grid, np.zeros(9 + 3, np.float32),
+            np.ones(9 + 3, np.float32))
 
 
 def _compile_with_recovery(directory: pathlib.Path) -> None:

@@ -25,6 +25,7 @@ from gymnasium.vector.utils import batch_space
 from ..circuits import layout as L
 from ..circuits import stepping
 from . import pump_cylinder_env as E
+from .observation import observe
 from .pump_cylinder_env import PumpCylinderEnv, user_reward
 from .sensors import SIGNALS
 from .terms import REWARD_KEYS, cost_flags, reward_terms
@@ -83,7 +84,7 @@ class BatchedPumpCylinderEnv(VectorEnv):
         self.CLAMPS = np.zeros(n, dtype=np.int64)
         self.CAVITATION = np.zeros(n, dtype=np.int64)  # clamps since reset, per sub-env
         self.stroke, self.area_a, self.area_b = np.zeros(n), np.zeros(n), np.zeros(n)
-        self.v_reach = np.zeros(n)  # m/s, the v_ref observation is clipped to ±v_reach
+        self.OBS_CONST = np.zeros((n, 3))  # observation.CONSTANT_COLUMNS of each sub-env (stroke, speeds)
         self.sensing = np.zeros(n, dtype=np.bool_)  # the sub-env's observation is measured (noise, delay)
         self.action_delayed = np.zeros(n, dtype=np.bool_)
         self.compiled = np.ones(n, dtype=np.bool_)  # False: the sub-env needs its Python load per step
@@ -130,7 +131,7 @@ class BatchedPumpCylinderEnv(VectorEnv):
         self.K[i], self.CMD[i], self.CAVITATION[i] = 0, 0.0, 0
         p = env.params
         self.stroke[i], self.area_a[i], self.area_b[i] = p.cylinder.stroke, p.area_a, p.area_b
-        self.v_reach[i] = env._v_reach
+        self.OBS_CONST[i] = env._obs_constants[0]
         self.sensing[i], self.action_delayed[i] = env._instruments.sensing, env._instruments.action_steps > 0
         self.compiled[i] = not env.mechanism.python_load and s._dist_fn is None
 
@@ -321,19 +322,10 @@ class BatchedPumpCylinderEnv(VectorEnv):
         }
         if self.HIST is not None:
             self.HIST[rows, k] = np.column_stack([values[key] for key in E.HISTORY_KEYS])
-        n_pre = self._preview.size
         m = self._measured(values, stepped)
-        obs = np.empty((n, 9 + n_pre))
-        obs[:, 0], obs[:, 1] = m["x"] / self.stroke, m["v"] / E.V_SCALE
-        obs[:, 2], obs[:, 3] = m["p_A"] / E.P_SCALE, m["p_B"] / E.P_SCALE
-        obs[:, 4], obs[:, 5] = m["p_acc"] / E.PACC_SCALE, m["motor_speed"] / self.max_motor_speed
-        obs[:, 6] = x_ref / self.stroke
-        obs[:, 7] = np.minimum(np.maximum(v_ref, -self.v_reach), self.v_reach) / E.V_SCALE
-        if n_pre:
-            obs[:, 8:8 + n_pre] = (self._interp(t[:, None] + self._preview) - x_ref[:, None]) / E.PREVIEW_SCALE
-        obs[:, -1] = (x_ref - m["x"]) / E.ERROR_SCALE
+        signals = np.column_stack([m[s] for s in SIGNALS] + [x_ref, v_ref, t])  # observation.SIGNAL_COLUMNS
         space = self.single_observation_space
-        obs = np.minimum(np.maximum(obs.astype(np.float32), space.low), space.high)
+        obs = observe(signals, self.OBS_CONST, self._t_grid, self.XREF, self._preview, space.low, space.high)
         mask = np.zeros(n, dtype=np.bool_)
         mask[idx] = True
         info: dict[str, Any] = {}
@@ -343,14 +335,6 @@ class BatchedPumpCylinderEnv(VectorEnv):
                 arr = np.where(mask, arr, np.zeros_like(arr))
             info[key], info["_" + key] = arr, mask.copy()
         return obs, info
-
-    def _interp(self, tq: np.ndarray) -> np.ndarray:
-        """np.interp(tq[i, j], t_grid, XREF[i]) for every row i (the formula of np.interp)."""
-        grid, fp = self._t_grid, self.XREF
-        j = np.minimum(np.maximum(np.searchsorted(grid, tq, side="right") - 1, 0), grid.size - 2)
-        lo, hi = np.take_along_axis(fp, j, axis=1), np.take_along_axis(fp, j + 1, axis=1)
-        out = (hi - lo) / (grid[j + 1] - grid[j]) * (tq - grid[j]) + lo
-        return np.where(tq >= grid[-1], fp[:, -1:], np.where(tq <= grid[0], fp[:, :1], out))
 
     # --- rest of the API --------------------------------------------------------------------------------
     def render(self):

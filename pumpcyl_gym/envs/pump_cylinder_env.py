@@ -17,15 +17,11 @@ from ..params import ModelParams, ParameterError, make_params
 from ..system import PumpCylinderSystem
 from . import mechanisms, references, sensors
 from . import randomization as randomization_module
+from .observation import ERROR_SCALE, P_SCALE, PACC_SCALE, PREVIEW_SCALE, V_SCALE, observe  # noqa: F401
 from .references import sample_reference
 from .terms import PRESSURE_LIMIT, REWARD_ERROR_SCALE, REWARD_POWER_SCALE, cost_flags, reward_terms  # noqa: F401
 
-# observation scales (physical value / scale is about unit range)
-V_SCALE = 0.3        # m/s, near the top speed of the cylinder
-P_SCALE = 25.0e6     # Pa, about the relief pressure
-PACC_SCALE = 2.0e6   # Pa, accumulator working range
-PREVIEW_SCALE = 0.05  # m
-ERROR_SCALE = 0.01   # m
+# observation scales V_SCALE .. ERROR_SCALE: observation.py
 V_REF_BOUND = 200.0   # observation bound of v_ref / V_SCALE (v_ref is clipped to the reachable speed first)
 # reward scales: REWARD_ERROR_SCALE, REWARD_POWER_SCALE (terms.py)
 MAX_REWARD_WEIGHT = 1.0e6   # |weight| cap: the reward terms stay far below float64 overflow
@@ -323,7 +319,9 @@ class PumpCylinderEnv(gym.Env):
         self._k = 0
         self._x_ref = None
         self._preview = np.asarray(preview, dtype=np.float64)
-        self._obs_buf = np.zeros(len(low))
+        self._obs_rows = np.zeros((1, 9))  # observation.SIGNAL_COLUMNS of the step, one row
+        self._obs_signals = self._obs_rows[0]
+        self._obs_constants = np.zeros((1, 3))  # observation.CONSTANT_COLUMNS
         self._set_geometry(self.base_params)
         self.episode_info: dict[str, Any] = {}
 
@@ -331,6 +329,7 @@ class PumpCylinderEnv(gym.Env):
         """Cylinder constants the per-step observation and info read (m², m, m/s)."""
         self._area_a, self._area_b, self._stroke = params.area_a, params.area_b, params.cylinder.stroke
         self._v_reach = self._reachable_speed(params)
+        self._obs_constants[0] = self._stroke, self.max_motor_speed, self._v_reach
 
     def _reachable_speed(self, params: ModelParams) -> float:
         """An upper bound of the rod speed the pump(s) can drive, m/s: all displacement at the top motor
@@ -389,7 +388,8 @@ class PumpCylinderEnv(gym.Env):
         x_ref = sample_reference(spec, self._t_grid, stroke, rng, randomize)
         if not callable(spec) and not isinstance(spec, str):
             x_ref[self.n_steps + 1:] = x_ref[min(self.n_steps, len(x_ref) - 1)]
-        self._x_ref = x_ref
+        self._x_ref = x_ref = np.ascontiguousarray(x_ref, dtype=np.float64)
+        self._x_ref_rows = x_ref.reshape(1, -1)  # a view, for observation.observe
         self._v_ref = np.gradient(x_ref, self.dt)
         mech_opts = {"disturbance": draw.get("disturbance"), "payload_kg": payload,  # each takes what it uses
                      "boom_angle": draw.get("boom_angle"), "bucket_angle": draw.get("bucket_angle")}
@@ -503,24 +503,17 @@ class PumpCylinderEnv(gym.Env):
         return self._measured
 
     def _obs(self, info, measured=None) -> np.ndarray:
-        stroke = self._stroke
+        """The observation (``observation.observe``) from the true signals in `info` or the `measured` ones."""
+        sig = self._obs_signals
         if measured is None:
-            x, v, pa, pb, pacc, w = (info["x"], info["v"], info["p_A"], info["p_B"], info["p_acc"],
-                                     info["motor_speed"])
+            sig[0], sig[1], sig[2], sig[3] = info["x"], info["v"], info["p_A"], info["p_B"]
+            sig[4], sig[5] = info["p_acc"], info["motor_speed"]
         else:
-            x, v, pa, pb, pacc, w = measured
-        x_ref, v_reach = info["x_ref"], self._v_reach
-        obs = self._obs_buf
-        obs[0], obs[1], obs[2], obs[3] = x / stroke, v / V_SCALE, pa / P_SCALE, pb / P_SCALE
-        obs[4], obs[5] = pacc / PACC_SCALE, w / self.max_motor_speed
-        obs[6], obs[7] = x_ref / stroke, min(max(info["v_ref"], -v_reach), v_reach) / V_SCALE
-        n_pre = len(self.preview_horizon)
-        if n_pre:
-            ahead = np.interp(info["t"] + self._preview, self._t_grid, self._x_ref)
-            obs[8:8 + n_pre] = (ahead - x_ref) / PREVIEW_SCALE
-        obs[-1] = (x_ref - x) / ERROR_SCALE
+            sig[:6] = measured
+        sig[6], sig[7], sig[8] = info["x_ref"], info["v_ref"], info["t"]
         space = self.observation_space
-        return np.minimum(np.maximum(obs.astype(np.float32), space.low), space.high)
+        return observe(self._obs_rows, self._obs_constants, self._t_grid, self._x_ref_rows, self._preview,
+                       space.low, space.high)[0]
 
     # --- rendering ---------------------------------------------------------------------------------
     def render(self):
@@ -551,6 +544,13 @@ class PumpCylinderEnv(gym.Env):
         state = self.__dict__.copy()
         state["_renderer"] = None
         return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        # views of the observation's buffers: pickling copied them apart
+        self._obs_signals = self._obs_rows[0]
+        if self._x_ref is not None:
+            self._x_ref_rows = self._x_ref.reshape(1, -1)
 
 
 def make_env(**kwargs) -> gym.Env:
