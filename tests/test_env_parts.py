@@ -341,3 +341,32 @@ def test_a_step_reference_at_1khz_is_not_clipped_at_the_bound(env_id):
     assert v_obs[jump] == pytest.approx(np.sign(v_true[jump]) * u._v_reach / 0.3, rel=1e-6)
     assert np.abs(v_obs).max() < u.observation_space.high[7]
     assert 0.3 < u._v_reach < 1.0
+
+
+def test_observation_preview_interpolates_as_np_interp_and_clips_to_the_space():
+    """observation.observe: the preview entries are np.interp of the reference to the bit (on, between,
+    before and beyond the grid points), every entry is scaled as the observation table says and clipped
+    to the space's bounds, row by row."""
+    from pumpcyl_gym.envs import observation as O
+    rng = np.random.default_rng(0)
+    grid = np.arange(41) * 0.005
+    x_ref = np.cumsum(rng.normal(0.0, 0.01, (2, grid.size)), axis=1) + 0.2
+    preview = np.array([-0.01, 0.0, 0.005, 0.0123, 0.19, 0.2, 0.35])  # before, on, between, at and past the end
+    stroke, w_max, v_reach = 0.4, 314.0, 0.45
+    signals = np.array([[0.1, 0.03, 5e6, 4e6, 1e6, 100.0, 0.12, 0.5, 0.0],
+                        [0.3, -9.0, 1e8, 2e6, 1e6, -600.0, 0.33, -0.1, 0.0831]])  # row 1 beyond v, p_A, ω bounds
+    constants = np.tile([stroke, w_max, v_reach], (2, 1))
+    d = 9 + preview.size
+    low, high = np.full(d, -1.5, np.float32), np.full(d, 1.5, np.float32)
+    obs = O.observe(signals, constants, grid, x_ref, preview, low, high)
+    assert obs.dtype == np.float32 and obs.shape == (2, d)
+    for i, (x, v, pa, pb, pacc, w, xr, vr, t) in enumerate(signals):
+        want = np.array([x / stroke, v / O.V_SCALE, pa / O.P_SCALE, pb / O.P_SCALE, pacc / O.PACC_SCALE,
+                         w / w_max, xr / stroke, min(max(vr, -v_reach), v_reach) / O.V_SCALE,
+                         *((np.interp(t + preview, grid, x_ref[i]) - xr) / O.PREVIEW_SCALE),
+                         (xr - x) / O.ERROR_SCALE])
+        np.testing.assert_array_equal(obs[i], np.clip(want.astype(np.float32), low, high))
+    assert obs[1, 1] == -1.5 and obs[1, 2] == 1.5 and obs[1, 5] == -1.5  # clipped
+    tq = np.concatenate([grid, rng.uniform(-0.05, 0.25, 500)])
+    got = np.array([O._interp(t, grid, x_ref[0]) for t in tq])
+    np.testing.assert_array_equal(got, np.interp(tq, grid, x_ref[0]))
