@@ -2,16 +2,20 @@
 step-size strategies than the shipped one, under uniform random actions on the randomised envs.
 
     python studies/step_control.py [--steps 400] [--seeds 3]
+    python studies/step_control.py --atol bristle_deflection=1e-5 [--rtol 1e-3]   # other tolerances
 
 The strategies drive the compiled building blocks of the model's integrator (``integrator.MODEL``:
 Jacobian, ROS2 stages, W factorisation, post-step) from Python, so only the step-size logic differs; the
 ``shipped`` strategy reproduces ``integrator.advance`` to the bit (checked on every step). Each run is
-compared with the shipped method at a 16× smaller step (maximum |Δx| and |Δp| over the run). The table
-of docs/speed.md comes from this script.
+compared with the shipped method at a 16× smaller step (maximum |Δx| and |Δp| over the run). With
+``--atol`` / ``--rtol`` the shipped strategy runs once more on the integrator compiled with those local
+error tolerances (``integrator.make_ros2``), against the same fine run. The tables of docs/speed.md come
+from this script.
 """
 from __future__ import annotations
 
 import argparse
+import functools
 from dataclasses import dataclass, field
 
 import gymnasium as gym
@@ -20,10 +24,9 @@ import numpy as np
 import pumpcyl_gym  # noqa: F401
 from pumpcyl_gym.circuits import integrator as I
 from pumpcyl_gym.circuits import layout as L
-from pumpcyl_gym.circuits import linkage
+from pumpcyl_gym.circuits import linkage, model
 from pumpcyl_gym.circuits.model import bulk, rhs
 
-M = I.MODEL
 PRESSURES = (L.PA, L.PB, L.PACC)
 
 
@@ -37,9 +40,10 @@ class Tally:
 class Work:
     """The compiled loop's work arrays, and the calls on them that count right-hand-side evaluations."""
 
-    def __init__(self, tally: Tally):
+    def __init__(self, tally: Tally, integrator=I.MODEL):
         n = L.NY
         self.t = tally
+        self.m = integrator  # make_ros2's namespace: building blocks and tolerances
         self.f0, self.f1, self.fp = np.empty(n), np.empty(n), np.empty(n)
         self.g0, self.g1, self.gp = np.empty(L.NG), np.empty(L.NG), np.empty(L.NG)
         self.yp, self.k1, self.k2, self.y_new = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
@@ -53,8 +57,8 @@ class Work:
         rhs(y, P, u, kind, self.f0, self.g0)
 
     def jacobian(self, y, P, u, kind):
-        M.jacobian(y, P, u, kind, self.f0, self.J, self.fp, self.gp, self.yp, self.skip)
-        self.t.evals += sum(any(j >= 0 and not self.skip[j] for j in g) for g in M.groups)
+        self.m.jacobian(y, P, u, kind, self.f0, self.J, self.fp, self.gp, self.yp, self.skip)
+        self.t.evals += sum(any(j >= 0 and not self.skip[j] for j in g) for g in self.m.groups)
 
     def factor(self, h, u, P):
         I._factor_w(self.J, h, self.W, self.perm, self.nz)
@@ -63,13 +67,14 @@ class Work:
 
     def stage(self, y, P, u, kind, h) -> float:
         self.t.evals += 1
-        err = M.stages(y, P, u, kind, h, self.W, self.perm, self.nz, self.f0, self.f1, self.g1, self.yp,
+        err = self.m.stages(y, P, u, kind, h, self.W, self.perm, self.nz, self.f0, self.f1, self.g1, self.yp,
                        self.k1, self.k2, self.y_new, self.phi)
         if err > 1.0:  # which state's error rejected the step
-            e = np.abs(0.5 * h * (self.k1 + self.k2)) / (I.ATOL + I.RTOL * np.abs(y))
+            atol, rtol = self.m.atol, self.m.rtol
+            e = np.abs(0.5 * h * (self.k1 + self.k2)) / (atol + rtol * np.abs(y))
             for i in PRESSURES:
                 e[i] = abs(0.5 * h * (self.k1[i] + self.k2[i])) / (
-                    I.ATOL[i] * bulk(y[i], P) / P[L.OIL_BULK_MODULUS] + I.RTOL * abs(y[i]))
+                    atol[i] * bulk(y[i], P) / P[L.OIL_BULK_MODULUS] + rtol * abs(y[i]))
             if u[L.U_SERVO_EXACT] > 0.5:
                 e[[L.W, L.WD]] = 0.0
             self.t.rejected[int(np.argmax(e))] += 1
@@ -82,9 +87,12 @@ class Work:
         self.t.steps += 1
 
 
-def shipped(w: Work, y, P, u, kind, h, n_steps, book, state):
-    """integrator.advance: steps of h, halved on rejection after one retry with a fresh Jacobian."""
-    total, t, level, fresh, h_w = n_steps * h, 0.0, 0, False, -1.0
+def shipped(w: Work, y, P, u, kind, h, n_steps, book, state, carry_jacobian=False):
+    """integrator.advance: steps of h, halved on rejection after one retry with a fresh Jacobian. With
+    ``carry_jacobian`` the Jacobian and W's factors are carried over from the previous call (a fresh
+    Jacobian only on rejection; ROS2 is a W-method, any W keeps order 2)."""
+    total, t, level, fresh = n_steps * h, 0.0, 0, False
+    h_w = state.get("h_w", -1.0) if carry_jacobian else -1.0
     w.f(y, P, u, kind)
     while t < total * (1.0 - 1e-12):
         hk = min(h / 2.0 ** level, total - t)
@@ -108,6 +116,8 @@ def shipped(w: Work, y, P, u, kind, h, n_steps, book, state):
         w.f(y, P, u, kind)
         if err < 0.25 and level > 0:
             level -= 1
+    if carry_jacobian:
+        state["h_w"] = h_w
 
 
 def controller(h_max: float, refresh: bool):
@@ -147,13 +157,14 @@ def controller(h_max: float, refresh: bool):
 
 STRATEGIES = {
     "shipped (0.25 ms, halving, fresh Jacobian on rejection)": (shipped, None),
+    "shipped steps, Jacobian carried across calls": (functools.partial(shipped, carry_jacobian=True), None),
     "controller, h carried, <= 0.25 ms": (controller(2.5e-4, True), None),
     "controller, h carried, <= 2.5 ms": (controller(2.5e-3, True), 2.5e-3),
     "controller, <= 2.5 ms, no Jacobian refresh on rejection": (controller(2.5e-3, False), 2.5e-3),
 }
 
 
-def run(env_id: str, advance, h_max, steps: int, seed: int):
+def run(env_id: str, advance, h_max, steps: int, seed: int, integrator=I.MODEL):
     """(tally, max |Δx| m, max |Δp| Pa against the 16× finer shipped run, exact-replay check)."""
     kwargs = {"randomize": True, "reference": "random"}
     env = gym.make(env_id, **kwargs)
@@ -162,7 +173,7 @@ def run(env_id: str, advance, h_max, steps: int, seed: int):
     ref.reset(seed=seed)
     s, r = env.unwrapped.system, ref.unwrapped.system
     tally, state = Tally(), {}
-    w = Work(tally)
+    w = Work(tally, integrator)
     y, book, t = s.y.copy(), s.book.copy(), s.t
     rng = np.random.default_rng(seed)
     dx = dp = 0.0
@@ -190,20 +201,46 @@ def run(env_id: str, advance, h_max, steps: int, seed: int):
     return tally, dx, dp, exact
 
 
+def tolerances(args) -> tuple[np.ndarray, float] | None:
+    """The --atol / --rtol tolerances (the state table's where not given), or None if neither is given."""
+    if not args.atol and args.rtol is None:
+        return None
+    atol = I.ATOL.copy()
+    for item in args.atol:
+        name, _, value = item.partition("=")
+        if name not in L.STATE_NAMES or not value:
+            raise SystemExit(f"--atol {item!r}: use STATE=VALUE with a state of {L.STATE_NAMES}")
+        atol[L.STATE_NAMES.index(name)] = float(value)
+    return atol, I.RTOL if args.rtol is None else args.rtol
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--steps", type=int, default=400, help="agent steps per run (5 ms each)")
     ap.add_argument("--seeds", type=int, nargs="+", default=[3],
                     help="env and action seeds; with several, each strategy's figures are listed per seed")
+    ap.add_argument("--atol", nargs="+", default=[], metavar="STATE=VALUE",
+                    help="also run the shipped strategy with these absolute tolerances (SI, by state name)")
+    ap.add_argument("--rtol", type=float, default=None, help="... and this relative tolerance")
+    ap.add_argument("--only-shipped", action="store_true", help="leave out the other step-size strategies")
     args = ap.parse_args()
+    runs = [(name, advance, h_max, I.MODEL) for name, (advance, h_max) in STRATEGIES.items()
+            if not args.only_shipped or advance is shipped]
+    tol = tolerances(args)
+    if tol is not None:
+        atol, rtol = tol
+        changed = ", ".join(f"{L.STATE_NAMES[i]} atol {atol[i]:g}" for i in range(L.NY) if atol[i] != I.ATOL[i])
+        label = f"shipped, tolerances: {changed or 'atol as shipped'}, rtol {rtol:g}"
+        variant = I.make_ros2(rhs, depends=model.DEPENDS, constant=model.constant_states, atol=atol, rtol=rtol)
+        runs.append((label, shipped, None, variant))
     print("| strategy | env | seed | evaluations / accepted steps per agent step | max error x / p | "
           "rejections by state |")
     print("|---|---|---:|---:|---:|---|")
-    for name, (advance, h_max) in STRATEGIES.items():
+    for name, advance, h_max, integrator in runs:
         for env_id in ("SPC-v0", "DPC-v0"):
             for seed in args.seeds:
-                tally, dx, dp, exact = run(env_id, advance, h_max, args.steps, seed)
-                if name.startswith("shipped") and not exact:
+                tally, dx, dp, exact = run(env_id, advance, h_max, args.steps, seed, integrator)
+                if advance is shipped and integrator is I.MODEL and not exact:
                     raise SystemExit(f"the replica of integrator.advance drifted from it on {env_id}")
                 rej = ", ".join(f"{L.STATE_NAMES[i]} {c / args.steps:.2f}"
                                 for i, c in enumerate(tally.rejected) if c)

@@ -215,19 +215,21 @@ def _servo_transition(h, P, phi):
     phi[3] = e * (c + s * sn)
 
 
-def make_ros2(f, depends=None, constant=None):
+def make_ros2(f, depends=None, constant=None, atol=None, rtol=None):
     """The ROS2 integrator compiled for the right-hand side ``f(y, P, u, kind, dy, g) -> electric power``
     (a numba function with the signature of ``model.rhs``): a namespace with
 
     - ``advance(y, P, u, kind, h, n_steps, book)``: integrate in place (:func:`advance` for the model);
     - ``step(y, P, u, kind, h, y_new)``: one ROS2 step with a fresh Jacobian into y_new, returning the
       scaled local error estimate (for tests of the method itself);
-    - ``jacobian``, ``stages``, ``groups``: the building blocks, for studies of the step-size control
-      (``studies/step_control.py``).
+    - ``jacobian``, ``stages``, ``groups``, ``atol``, ``rtol``: the building blocks and the tolerances, for
+      studies of the step-size control (``studies/step_control.py``).
 
     ``depends`` (NY×NY bool, default dense): which state each derivative can depend on, for the grouped
     finite differences; ``constant(P, u, mask)`` (a numba function, default none): marks the states that
-    stay constant and drive no other state.
+    stay constant and drive no other state; ``atol`` (NY, per state) and ``rtol``: the local error
+    tolerances, default ``ATOL`` and ``RTOL`` (other values for studies only: the shipped model's are
+    those of the state table).
 
     ``f`` is a closure constant of the compiled functions, so the call is static (as fast as a module
     global) and numba can cache them; a numba function passed as a runtime argument could not be cached.
@@ -236,6 +238,10 @@ def make_ros2(f, depends=None, constant=None):
     groups = column_groups(dep)
     n_groups, group_size = groups.shape
     constant = _no_constant_states if constant is None else constant
+    atol = ATOL if atol is None else np.array(atol, dtype=np.float64)
+    rtol = RTOL if rtol is None else float(rtol)
+    if atol.shape != (L.NY,) or not np.all(atol > 0.0) or not rtol >= 0.0:
+        raise ValueError(f"make_ros2: atol must be {L.NY} positive tolerances and rtol >= 0, got {atol!r}, {rtol!r}")
 
     @njit(cache=True)
     def _jacobian(y, P, u, kind, f0, J, fp, gp, yp, skip):
@@ -301,13 +307,13 @@ def make_ros2(f, depends=None, constant=None):
                 continue
             y_new[i] = y[i] + h * (1.5 * k1[i] + 0.5 * k2[i])
             # y_new − (linearly implicit Euler y + h·k1), scaled by the tolerance of state i
-            tol = ATOL[i]
+            tol = atol[i]
             if i == L.PA or i == L.PB or i == L.PACC:
                 # a pressure error δp is an oil-volume error V·δp/B(p): scale the pressure tolerance with
                 # B(p)/Bf so that the volume error allowed is the same at every pressure (near the
                 # cavitation floor the air-laden oil is very soft and a small δp is a large volume)
                 tol *= bulk(y[i], P) / P[L.OIL_BULK_MODULUS]
-            e = abs(0.5 * h * (k1[i] + k2[i])) / (tol + RTOL * abs(y[i]))
+            e = abs(0.5 * h * (k1[i] + k2[i])) / (tol + rtol * abs(y[i]))
             err = max(err, e)
         for i in (L.PA, L.PB, L.PACC):
             if y_new[i] < P[L.CAVITATION_PRESSURE] and y[i] > P[L.CAVITATION_PRESSURE]:
@@ -339,7 +345,7 @@ def make_ros2(f, depends=None, constant=None):
         """Integrate y (in place) over n_steps·h with inputs u held constant.
 
         Steps of at most h. The Jacobian is evaluated at the start and reused (ROS2 is a W-method); a step
-        whose embedded error estimate exceeds the tolerances (ATOL, RTOL) is retried with a fresh Jacobian
+        whose embedded error estimate exceeds the tolerances (atol, rtol) is retried with a fresh Jacobian
         and, if still too large, halved down to h/2^MAX_HALVINGS, so that sharp valve and end-stop events
         are resolved. `book` accumulates the bookkeeping integrals. Returns the number of cavitation clamps.
         """
@@ -400,7 +406,7 @@ def make_ros2(f, depends=None, constant=None):
         return clamps
 
     return types.SimpleNamespace(advance=ros2_advance, step=ros2_step, rhs=f, jacobian=_jacobian,
-                                 stages=_ros2_stages, groups=groups)
+                                 stages=_ros2_stages, groups=groups, atol=atol, rtol=rtol)
 
 
 # the integrator of the coupled circuit-cylinder-servo model
