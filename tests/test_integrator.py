@@ -108,6 +108,26 @@ def _oscillator_error(h, t_end=0.25, omega=20.0, amp=1.0e-3):
     return math.hypot(y[L.X] - exact_x, (y[L.V] - exact_v) / omega)
 
 
+def test_the_error_tolerances_given_to_make_ros2_control_the_steps():
+    """With the state table's tolerances the adaptive advance halves a 10 ms step on the oscillator (local
+    error ~(ωh)³/6·amplitude ≈ 1.3 µm > 1 µm); with x and v tolerances 1000× looser it does not halve, and
+    the error over 0.25 s grows accordingly. Bad tolerances are refused."""
+    loose = L.ATOL.copy()
+    loose[[L.X, L.V]] *= 1000.0
+    errors = []
+    for ros2 in (OSCILLATOR, integrator.make_ros2(oscillator, atol=loose)):
+        y, P, u = _problem(400.0, CENTRE + 1.0e-3)
+        ros2.advance(y, P, u, 0, 1.0e-2, 25, np.zeros(L.NG))
+        errors.append(abs(y[L.X] - (CENTRE + 1.0e-3 * math.cos(20.0 * 0.25))))
+    assert errors[1] > 3 * errors[0]  # 129 µm against 22 µm
+    np.testing.assert_array_equal(integrator.MODEL.atol, L.ATOL)
+    assert integrator.MODEL.rtol == integrator.RTOL
+    with pytest.raises(ValueError, match="atol"):
+        integrator.make_ros2(oscillator, atol=np.zeros(L.NY))
+    with pytest.raises(ValueError, match="rtol"):
+        integrator.make_ros2(oscillator, rtol=-1.0)
+
+
 def test_order_two_on_a_linear_system_under_step_halving():
     errors = [_oscillator_error(h) for h in (5e-3, 2.5e-3, 1.25e-3, 6.25e-4)]  # ωh = 0.1 .. 0.0125
     orders = [math.log2(a / b) for a, b in itertools.pairwise(errors)]
