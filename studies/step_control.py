@@ -45,7 +45,7 @@ class Work:
         self.t = tally
         self.m = integrator  # make_ros2's namespace: building blocks and tolerances
         self.f0, self.f1, self.fp = np.empty(n), np.empty(n), np.empty(n)
-        self.g0, self.g1, self.gp = np.empty(L.NG), np.empty(L.NG), np.empty(L.NG)
+        self.g0, self.g1, self.gp = np.zeros(L.NG_OUT), np.empty(L.NG), np.empty(L.NG)
         self.yp, self.k1, self.k2, self.y_new = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
         self.J, self.W = np.empty((n, n)), np.empty((n, n))
         self.perm, self.phi = np.empty(n, dtype=np.int64), np.empty(4)
@@ -67,8 +67,8 @@ class Work:
 
     def stage(self, y, P, u, kind, h) -> float:
         self.t.evals += 1
-        err = self.m.stages(y, P, u, kind, h, self.W, self.perm, self.nz, self.f0, self.f1, self.g1, self.yp,
-                       self.k1, self.k2, self.y_new, self.phi)
+        err = self.m.stages(y, P, u, kind, h, self.W, self.perm, self.nz, self.f0, self.g0, self.f1, self.g1,
+                            self.yp, self.k1, self.k2, self.y_new, self.phi)
         if err > 1.0:  # which state's error rejected the step
             atol, rtol = self.m.atol, self.m.rtol
             e = np.abs(0.5 * h * (self.k1 + self.k2)) / (atol + rtol * np.abs(y))
@@ -82,7 +82,7 @@ class Work:
 
     def accept(self, y, P, book, h):
         y[:] = self.y_new
-        book += 0.5 * h * (self.g0 + self.g1)
+        book += 0.5 * h * (self.g0[:L.NG] + self.g1)
         I._post_step(y, P, book)
         self.t.steps += 1
 

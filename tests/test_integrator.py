@@ -201,14 +201,32 @@ def test_column_groups_share_no_row_and_cover_every_column():
     assert dense.shape == (L.NY, 1)
 
 
-DENSE = integrator.make_ros2(model.rhs)  # finite differences column by column, W over all 12 states
+@njit
+def rhs_without_bulk(y, P, u, kind, dy, g):
+    """model.rhs, with the node bulk moduli it leaves in g wiped: the integrator evaluates Eq. 20 itself."""
+    p_elec = model.rhs(y, P, u, kind, dy, g)
+    g[L.NG:] = 0.0
+    return p_elec
+
+
+# the plain method: finite differences column by column, W over all 12 states, B(p) of the pressure
+# tolerances from Eq. 20 in the error estimate
+PLAIN = integrator.make_ros2(rhs_without_bulk)
+
+
+def test_the_model_leaves_its_node_bulk_moduli_where_g_has_room():
+    y, P, u, kind = _model_states("SPC-v0", seed=3, n_steps=81, every=40)[-1]
+    g = np.full(L.NG_OUT, -1.0)
+    model.rhs(y, P, u, kind, np.empty(L.NY), g)
+    assert [g[L.BULK_A], g[L.BULK_B], g[L.BULK_ACC]] == [model.bulk(y[i], P) for i in (L.PA, L.PB, L.PACC)]
 
 
 @pytest.mark.parametrize("env_id", ["SPC-v0", "DPC-v0"])
 @pytest.mark.parametrize("exact_servo", [1.0, 0.0])
-def test_sparse_jacobian_integrates_as_the_dense_one(env_id, exact_servo):
-    """Grouped differences and W over the solved states only are the dense method's arithmetic: over 100
-    mechanism steps under random commands from states along a run the two agree to the bit."""
+def test_shipped_shortcuts_integrate_as_the_plain_method(env_id, exact_servo):
+    """Grouped differences, W over the solved states only, and the error estimate's B(p) taken from the
+    right-hand side are the plain method's arithmetic: over 100 mechanism steps under random commands
+    from states along a run the two agree to the bit."""
     rng = np.random.default_rng(5)
     worst = 0.0
     for y, P, u, kind in _model_states(env_id, seed=3, n_steps=200, every=40):
@@ -218,7 +236,7 @@ def test_sparse_jacobian_integrates_as_the_dense_one(env_id, exact_servo):
         for _ in range(100):
             u[L.U_CMD] = rng.uniform(-1.0, 1.0) * 300.0
             integrator.MODEL.advance(ya, P, u, kind, 2.5e-4, 10, ba)
-            DENSE.advance(yb, P, u, kind, 2.5e-4, 10, bb)
+            PLAIN.advance(yb, P, u, kind, 2.5e-4, 10, bb)
         scale = integrator.TYPICAL + np.abs(yb)
         worst = max(worst, float(np.max(np.abs(ya - yb) / scale)))
         assert np.array_equal(ba, bb)

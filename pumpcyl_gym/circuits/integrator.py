@@ -29,7 +29,9 @@ The finite-difference Jacobian perturbs together the columns that share no row (
 dependence structure, ``model.DEPENDS``; greedy column colouring after Curtis, Powell and Reid 1974):
 8 evaluations instead of 10 for SPC, 7 for DPC, whose pilot pistons the model declares constant
 (``model.constant_states``); the substitutions with W's factors skip their zero entries. Both leave
-out only exact zeros: the trajectories are the dense method's to the bit (tests/test_integrator.py).
+out only exact zeros, and the pressure tolerances take B(p) from the right-hand side's evaluation at the
+step's start (``layout.BULK_A`` .., Eq. 20 again only where f leaves it out): the trajectories are those
+of the plain method, dense and recomputing B(p), to the bit (tests/test_integrator.py).
 
 The method is compiled per right-hand side by :func:`make_ros2` (the model's is ``MODEL``, behind
 :func:`advance`); ``tests/test_integrator.py`` compiles it for linear test problems (order 2,
@@ -282,9 +284,9 @@ def make_ros2(f, depends=None, constant=None, atol=None, rtol=None):
                     J[i, j] = 0.0
 
     @njit(cache=True, inline="always")
-    def _ros2_stages(y, P, u, kind, h, W, perm, nz, f0, f1, g1, yp, k1, k2, y_new, phi):
-        """ROS2 stages from y (f0 = f(y) given) into y_new (with an exact servo: Φ(h) = phi); returns the
-        scaled local error estimate."""
+    def _ros2_stages(y, P, u, kind, h, W, perm, nz, f0, g0, f1, g1, yp, k1, k2, y_new, phi):
+        """ROS2 stages from y (f0, g0 = f(y) given; g0 of length NG_OUT, zeros where f leaves its node bulk
+        moduli out) into y_new (with an exact servo: Φ(h) = phi); returns the scaled local error estimate."""
         n = L.NY
         exact = u[L.U_SERVO_EXACT] > 0.5
         for i in range(n):
@@ -311,8 +313,12 @@ def make_ros2(f, depends=None, constant=None, atol=None, rtol=None):
             if i == L.PA or i == L.PB or i == L.PACC:
                 # a pressure error δp is an oil-volume error V·δp/B(p): scale the pressure tolerance with
                 # B(p)/Bf so that the volume error allowed is the same at every pressure (near the
-                # cavitation floor the air-laden oil is very soft and a small δp is a large volume)
-                tol *= bulk(y[i], P) / P[L.OIL_BULK_MODULUS]
+                # cavitation floor the air-laden oil is very soft and a small δp is a large volume);
+                # B(p) as f(y) computed it, or Eq. 20 here where f left it out
+                b = g0[L.BULK_A if i == L.PA else L.BULK_B if i == L.PB else L.BULK_ACC]
+                if not b > 0.0:
+                    b = bulk(y[i], P)
+                tol *= b / P[L.OIL_BULK_MODULUS]
             e = abs(0.5 * h * (k1[i] + k2[i])) / (tol + rtol * abs(y[i]))
             err = max(err, e)
         for i in (L.PA, L.PB, L.PACC):
@@ -326,7 +332,7 @@ def make_ros2(f, depends=None, constant=None, atol=None, rtol=None):
         ros2_advance); returns the scaled local error estimate."""
         n = L.NY
         f0, f1, fp = np.empty(n), np.empty(n), np.empty(n)
-        g0, g1, gp = np.empty(L.NG), np.empty(L.NG), np.empty(L.NG)
+        g0, g1, gp = np.zeros(L.NG_OUT), np.empty(L.NG), np.empty(L.NG)
         yp, k1, k2 = np.empty(n), np.empty(n), np.empty(n)
         J, W = np.empty((n, n)), np.empty((n, n))
         perm = np.empty(n, dtype=np.int64)
@@ -338,7 +344,7 @@ def make_ros2(f, depends=None, constant=None, atol=None, rtol=None):
         _factor_w(J, h, W, perm, nz)
         if u[L.U_SERVO_EXACT] > 0.5:
             _servo_transition(h, P, phi)
-        return _ros2_stages(y, P, u, kind, h, W, perm, nz, f0, f1, g1, yp, k1, k2, y_new, phi)
+        return _ros2_stages(y, P, u, kind, h, W, perm, nz, f0, g0, f1, g1, yp, k1, k2, y_new, phi)
 
     @njit(cache=True)
     def ros2_advance(y, P, u, kind, h, n_steps, book):
@@ -353,7 +359,7 @@ def make_ros2(f, depends=None, constant=None, atol=None, rtol=None):
         f0 = np.empty(n)
         f1 = np.empty(n)
         fp = np.empty(n)
-        g0 = np.empty(L.NG)
+        g0 = np.zeros(L.NG_OUT)  # the node bulk moduli after the bookkeeping, where f fills them
         g1 = np.empty(L.NG)
         gp = np.empty(L.NG)
         yp = np.empty(n)
@@ -385,7 +391,7 @@ def make_ros2(f, depends=None, constant=None, atol=None, rtol=None):
             if hk != h_phi and u[L.U_SERVO_EXACT] > 0.5:
                 _servo_transition(hk, P, phi)
                 h_phi = hk
-            err = _ros2_stages(y, P, u, kind, hk, W, perm, nz, f0, f1, g1, yp, k1, k2, y_new, phi)
+            err = _ros2_stages(y, P, u, kind, hk, W, perm, nz, f0, g0, f1, g1, yp, k1, k2, y_new, phi)
             if err > 1.0:
                 if not fresh:
                     h_w = -1.0  # retry with a Jacobian at this state

@@ -129,6 +129,11 @@ END_STOP_HOLDS = _b("end_stop_holds", "-", "integrator steps that ended beyond t
                     "held there), a count")
 NG = len(BOOK)
 BOOK_NAMES = BOOK.names
+# after the bookkeeping rates, a g with room (NG_OUT) also receives the node bulk moduli B(p_A), B(p_B),
+# B(p_acc) (Pa) of the right-hand side's state: not integrated; the integrator's pressure tolerances read
+# them instead of evaluating Eq. 20 again
+BULK_A, BULK_B, BULK_ACC = NG, NG + 1, NG + 2
+NG_OUT = NG + 3
 
 # --- parameter vector P ---------------------------------------------------------------------------
 PARAM = Table("parameter")

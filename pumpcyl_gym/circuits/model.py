@@ -131,7 +131,8 @@ def constant_states(P, u, mask):
 
 @njit(cache=True)
 def rhs(y, P, u, kind, dy, g):
-    """Fill dy = dy/dt and g = d(bookkeeping)/dt for state y, parameters P, inputs u, circuit kind."""
+    """Fill dy = dy/dt and g = d(bookkeeping)/dt for state y, parameters P, inputs u, circuit kind (and,
+    where g has room for them, the node bulk moduli after the bookkeeping: ``layout.BULK_A`` ..)."""
     x, v, pa, pb, pacc = y[L.X], y[L.V], y[L.PA], y[L.PB], y[L.PACC]
     omega = y[L.W]
     sa = min(max(y[L.SA], 0.0), 1.0)
@@ -152,6 +153,8 @@ def rhs(y, P, u, kind, dy, g):
     b_a, rva = node_state(pa, P)
     b_b, rvb = node_state(pb, P)
     b_acc, rvacc = node_state(pacc, P)
+    if g.shape[0] >= L.NG_OUT:  # room for the node bulk moduli (the integrator's pressure tolerances)
+        g[L.BULK_A], g[L.BULK_B], g[L.BULK_ACC] = b_a, b_b, b_acc
     out_b, in_a1 = _carry(q_ba, rvb, rva)
     out_acc1, in_a2 = _carry(q_xa, rvacc, rva)
     out_acc2, in_b = _carry(q_xb, rvacc, rvb)
