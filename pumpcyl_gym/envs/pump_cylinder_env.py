@@ -320,7 +320,6 @@ class PumpCylinderEnv(gym.Env):
         self._x_ref = None
         self._preview = np.asarray(preview, dtype=np.float64)
         self._obs_rows = np.zeros((1, 9))  # observation.SIGNAL_COLUMNS of the step, one row
-        self._obs_signals = self._obs_rows[0]
         self._obs_constants = np.zeros((1, 3))  # observation.CONSTANT_COLUMNS
         self._set_geometry(self.base_params)
         self.episode_info: dict[str, Any] = {}
@@ -389,7 +388,6 @@ class PumpCylinderEnv(gym.Env):
         if not callable(spec) and not isinstance(spec, str):
             x_ref[self.n_steps + 1:] = x_ref[min(self.n_steps, len(x_ref) - 1)]
         self._x_ref = x_ref = np.ascontiguousarray(x_ref, dtype=np.float64)
-        self._x_ref_rows = x_ref.reshape(1, -1)  # a view, for observation.observe
         self._v_ref = np.gradient(x_ref, self.dt)
         mech_opts = {"disturbance": draw.get("disturbance"), "payload_kg": payload,  # each takes what it uses
                      "boom_angle": draw.get("boom_angle"), "bucket_angle": draw.get("bucket_angle")}
@@ -504,15 +502,15 @@ class PumpCylinderEnv(gym.Env):
 
     def _obs(self, info, measured=None) -> np.ndarray:
         """The observation (``observation.observe``) from the true signals in `info` or the `measured` ones."""
-        sig = self._obs_signals
+        rows = self._obs_rows
         if measured is None:
-            sig[0], sig[1], sig[2], sig[3] = info["x"], info["v"], info["p_A"], info["p_B"]
-            sig[4], sig[5] = info["p_acc"], info["motor_speed"]
+            rows[0, 0], rows[0, 1], rows[0, 2] = info["x"], info["v"], info["p_A"]
+            rows[0, 3], rows[0, 4], rows[0, 5] = info["p_B"], info["p_acc"], info["motor_speed"]
         else:
-            sig[:6] = measured
-        sig[6], sig[7], sig[8] = info["x_ref"], info["v_ref"], info["t"]
+            rows[0, :6] = measured
+        rows[0, 6], rows[0, 7], rows[0, 8] = info["x_ref"], info["v_ref"], info["t"]
         space = self.observation_space
-        return observe(self._obs_rows, self._obs_constants, self._t_grid, self._x_ref_rows, self._preview,
+        return observe(rows, self._obs_constants, self._t_grid, self._x_ref[None], self._preview,
                        space.low, space.high)[0]
 
     # --- rendering ---------------------------------------------------------------------------------
@@ -544,13 +542,6 @@ class PumpCylinderEnv(gym.Env):
         state = self.__dict__.copy()
         state["_renderer"] = None
         return state
-
-    def __setstate__(self, state):
-        self.__dict__.update(state)
-        # views of the observation's buffers: pickling copied them apart
-        self._obs_signals = self._obs_rows[0]
-        if self._x_ref is not None:
-            self._x_ref_rows = self._x_ref.reshape(1, -1)
 
 
 def make_env(**kwargs) -> gym.Env:
