@@ -170,6 +170,12 @@ class MPCAgent:
         self.failures = 0  # control steps whose QP gave no usable move (the command was held)
         self.last: dict[str, float] = {}
 
+    def applied(self, action: float) -> None:
+        """The command the drive actually received this step, when another controller drove it (a
+        learner labelled by this MPC, ``training.imitation``): the filter predicts, and the next move
+        is limited, from it."""
+        self.a_prev = float(action)
+
     # --- observer ------------------------------------------------------------------------------
     def _start(self, z):
         circuit = get_circuit(self.env.circuit)

@@ -110,6 +110,10 @@ class Args:
     torch_threads: int = _opt(1, "torch threads")
     progress_bar: bool = _opt(True, "rich progress bar")
     tensorboard: bool = _opt(True, "TensorBoard logs in OUT/tb")
+    init_policy: str | None = _opt(None, "start from the network weights and observation statistics of this saved "
+                                         "policy folder (same algorithm and net_arch; e.g. a behaviour-cloned one, "
+                                         "python -m training.imitation); the exploration noise is this run's "
+                                         "log_std_init")
     out: str | None = _opt(None, "output folder (default runs/<env>_<algo|residual>_s<seed>)")
 
     # --- construction and checks

@@ -110,9 +110,39 @@ def train(cfg, argv: list[str] | None = None, report: Callable[[dict], None] | N
         vec_env = VecNormalize(vec_env, norm_obs=nm["norm_obs"], norm_reward=nm["norm_reward"],
                                clip_obs=nm["clip_obs"], clip_reward=nm["clip_reward"],
                                gamma=cfg.algo_kwargs.get("gamma", 0.99))
-        return build_model(cfg, vec_env, out), None
+        model = build_model(cfg, vec_env, out)
+        if cfg.init_policy:
+            start_from(model, vec_env, cfg.init_policy, cfg.policy_kwargs.get("log_std_init"))
+        return model, None
 
     return _run(run, build, resumed_from=None)
+
+
+def start_from(model, vec_env, path, log_std_init: float | None = None) -> None:
+    """Load the policy folder ``path``'s network weights into ``model`` (``--init-policy``) and its
+    observation statistics into ``vec_env``; the exploration noise is reset to ``log_std_init``."""
+    import torch
+
+    from agents.sb3 import policy_algo
+
+    files = pf.policy_files(path)
+    saved = pf.read_config(files)
+    pf.check_complete(files, saved)
+    if saved.get("algo", "ppo") != model.__class__.__name__.lower():
+        raise SystemExit(f"train.py: --init-policy {path}: a {saved.get('algo', 'ppo')} policy, this run is "
+                         f"{model.__class__.__name__}")
+    src = policy_algo(files, saved).load(str(files["model"]), device="cpu")
+    try:
+        model.policy.load_state_dict(src.policy.state_dict())
+    except RuntimeError as e:
+        raise SystemExit(f"train.py: --init-policy {path}: its network does not fit this run's "
+                         f"(net_arch {saved.get('policy_kwargs', {}).get('net_arch')}): {e}") from None
+    if log_std_init is not None and hasattr(model.policy, "log_std"):
+        with torch.no_grad():
+            model.policy.log_std.fill_(float(log_std_init))
+    if files["vecnormalize"] is not None:
+        with open(files["vecnormalize"], "rb") as f:
+            vec_env.obs_rms = pickle.load(f).obs_rms
 
 
 def resume(out: Path, argv: list[str] | None = None, progress_bar: bool | None = None) -> Path:

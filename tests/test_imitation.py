@@ -1,0 +1,114 @@
+"""Learning from a controller (training.imitation): Minari demonstrations, the DAgger labels, the fit,
+the saved policy and train.py --init-policy."""
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import agents
+import pumpcyl_gym  # noqa: F401
+from pumpcyl_gym.evaluation.seeds import TRAINING_SEEDS
+from training import imitation as im
+from training.config import make_config
+
+SHORT = {"env_kwargs": {"reference": "random", "randomize": True, "episode_seconds": 0.25}}
+
+
+def short_cfg(env_id="SPC-v1", tmp_path=None, **over):
+    return make_config(overrides={**SHORT, "env": env_id, "seed": 3,
+                                  "out": str(tmp_path / "out") if tmp_path else "runs/unused", **over})
+
+
+def expert_episode(env_id, expert, seed, actions=None):
+    """(observations, expert actions) of one short episode; ``actions``: drive with these instead."""
+    env = gym.make(env_id, reference="random", randomize=True, episode_seconds=0.25)
+    agent = agents.make_agent(expert, env)
+    obs, info = env.reset(seed=seed)
+    agent.reset()
+    out_obs, out_act = [], []
+    for k in range(env.spec.max_episode_steps):
+        a = agent.act(obs, info)
+        out_obs.append(obs)
+        out_act.append(a)
+        applied = a if actions is None else actions[k]
+        if hasattr(agent, "applied"):
+            agent.applied(float(applied[0]))
+        obs, _, term, trunc, info = env.step(applied)
+        if term or trunc:
+            break
+    return np.array(out_obs), np.array(out_act)
+
+
+def test_episode_seeds_are_training_seeds_and_distinct():
+    seeds = im.episode_seeds(200, 5)
+    assert len(set(seeds)) == 200 and all(s in TRAINING_SEEDS for s in seeds)
+    assert seeds == im.episode_seeds(200, 5) and seeds != im.episode_seeds(200, 6)
+
+
+def test_minari_demonstrations_are_the_experts_episodes_with_their_infos(tmp_path, monkeypatch):
+    minari = pytest.importorskip("minari")
+    pytest.importorskip("h5py")
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path))
+    name = im.record("DPC-v1", "td-ff-pid", 2, seed=1, dataset="test/DPC-v1/td-ff-pid-v0", overrides=SHORT)
+    obs, act = im.load_demonstrations(name)
+    ref = [expert_episode("DPC-v1", "td-ff-pid", s) for s in im.episode_seeds(2, 1)]
+    np.testing.assert_array_equal(obs, np.concatenate([o for o, _ in ref]))
+    np.testing.assert_array_equal(act, np.concatenate([a for _, a in ref]))
+    ep = next(minari.load_dataset(name).iterate_episodes())
+    # the energies travel with the data: the drawn electric energy grows over the episode
+    e_in = np.asarray(ep.infos["energy_electric_in"])
+    assert e_in[0] == 0.0 and np.all(np.diff(e_in) >= 0) and e_in[-1] > 0
+
+
+def test_dagger_labels_are_the_experts_actions_on_the_learners_trajectory(tmp_path):
+    """The learner drives; the MPC, told each applied command, labels each step as a fresh MPC fed the
+    same trajectory would."""
+    cfg = short_cfg("SPC-v1", tmp_path)
+    learner = im.Learner(cfg)
+    seed = im.episode_seeds(1, 11)
+    obs, labels, rms = im.rollouts(cfg, "mpc", seed, learner)
+    driven = [learner.act(o) for o in obs]
+    ref_obs, ref_labels = expert_episode("SPC-v1", "mpc", seed[0], actions=driven)
+    np.testing.assert_array_equal(obs, ref_obs)
+    np.testing.assert_array_equal(labels, ref_labels)
+    # the untrained learner does not act like the expert: the labels are not its own actions
+    assert np.abs(np.concatenate(driven) - labels[:, 0]).max() > 1e-3
+    assert rms[0] > 0
+
+
+def test_fit_clones_the_expert_and_the_saved_policy_is_the_learner(tmp_path):
+    cfg = short_cfg("DPC-v1", tmp_path)
+    obs, act = im.rollouts(cfg, "td-ff-pid", im.episode_seeds(4, 2))[:2]
+    learner = im.Learner(cfg)
+    err = learner.fit(obs, act, epochs=60, lr=3e-3)
+    assert err < 0.3 * act.std(), (err, act.std())  # far better than the best constant
+    np.testing.assert_allclose(learner.venv.obs_rms.mean, obs.mean(0), rtol=1e-6)
+    folder = learner.save(tmp_path / "bc", {"method": "bc"})
+    env = gym.make("DPC-v1")
+    agent = agents.make_agent(f"sb3:{folder}", env)
+    for o in obs[::7]:
+        np.testing.assert_array_equal(agent.act(o, {}), learner.act(o))
+
+
+def test_init_policy_starts_from_the_saved_network(tmp_path):
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    from training.run import build_model, start_from
+    cfg = short_cfg("DPC-v1", tmp_path)
+    learner = im.Learner(cfg)
+    obs, act = im.rollouts(cfg, "td-ff-pid", im.episode_seeds(1, 4))[:2]
+    learner.fit(obs, act, epochs=5, lr=1e-3)
+    folder = learner.save(tmp_path / "bc", {"method": "bc"})
+    fresh = short_cfg("DPC-v1", tmp_path, seed=9)
+    venv = VecNormalize(DummyVecEnv([lambda: gym.make("DPC-v1")]))
+    model = build_model(fresh, venv, tmp_path)
+    start_from(model, venv, folder, log_std_init=-2.5)
+    o = venv.normalize_obs(obs[:20])
+    a_new, _ = model.predict(o, deterministic=True)
+    a_src, _ = learner.model.predict(learner.normalize(obs[:20]), deterministic=True)
+    np.testing.assert_array_equal(a_new, a_src)
+    assert float(model.policy.log_std.detach()[0]) == -2.5
+    wide = short_cfg("DPC-v1", tmp_path, policy_kwargs={"net_arch": [32]})
+    with pytest.raises(SystemExit, match="net_arch"):
+        start_from(build_model(wide, venv, tmp_path), venv, folder)
