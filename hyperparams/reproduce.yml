@@ -33,3 +33,22 @@ sac:
   eval_freq: 25000
   folders: {SPC-v1: sac_spc, DPC-v1: sac_dpc}
   description: "pure SAC (hyperparams/sac.yml): the policy commands the motor speed"
+# A pure network trained by DAgger on the MPC entry (training.imitation): round 0 clones the MPC's Minari
+# demonstrations (20 training episodes, recorded if not there), then 3 rounds of 10 episodes driven by the
+# policy and labelled by the MPC; best round on validation seeds. No controller runs at evaluation.
+dagger-mpc:
+  algo: ppo
+  residual: false
+  seeds: [0, 1, 2, 3, 4]
+  imitation: {expert: mpc, demonstrations: 20, iterations: 3, episodes: 10, epochs: 30}
+  folders: {SPC-v1: dagger_mpc_spc, DPC-v1: dagger_mpc_dpc}
+  description: "pure network (MlpPolicy 64-64) trained by DAgger on the mpc entry (python -m training.imitation): the policy commands the motor speed"
+# PPO fine-tuning of the dagger-mpc policies (hyperparams/ppo_bc.yml), seed k from dagger-mpc's seed k.
+ppo-bc:
+  algo: ppo
+  residual: false
+  seeds: [0, 1, 2, 3, 4]
+  hyperparams: hyperparams/ppo_bc.yml
+  init_policy: {SPC-v1: "baselines/dagger_mpc_spc/seed{seed}", DPC-v1: "baselines/dagger_mpc_dpc/seed{seed}"}
+  folders: {SPC-v1: ppo_bc_spc, DPC-v1: ppo_bc_dpc}
+  description: "PPO (hyperparams/ppo_bc.yml) started from the dagger-mpc policy of the same seed, tracking-weighted reward: the policy commands the motor speed"

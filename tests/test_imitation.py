@@ -112,3 +112,30 @@ def test_init_policy_starts_from_the_saved_network(tmp_path):
     wide = short_cfg("DPC-v1", tmp_path, policy_kwargs={"net_arch": [32]})
     with pytest.raises(SystemExit, match="net_arch"):
         start_from(build_model(wide, venv, tmp_path), venv, folder)
+
+
+def test_value_warmup_holds_the_started_policy_and_trains_the_critic(tmp_path):
+    """train.py --init-policy with init_value_warmup past the run's end: the shipped network's policy part
+    is the started one to the bit, its critic has learned; the started policy was evaluated at step 0."""
+    import csv
+
+    from stable_baselines3 import PPO
+
+    from training.run import train
+    cfg = short_cfg("DPC-v1", tmp_path)
+    learner = im.Learner(cfg)
+    obs, act = im.rollouts(cfg, "td-ff-pid", im.episode_seeds(1, 4))[:2]
+    learner.fit(obs, act, epochs=5, lr=1e-3)
+    start = learner.save(tmp_path / "bc", {"method": "bc"})
+    out = train(short_cfg("DPC-v1", tmp_path, init_policy=str(start), init_value_warmup=10_000, total_timesteps=256,
+                          n_envs=2, ppo={"n_steps": 64, "batch_size": 64, "n_epochs": 2}, eval_freq=128,
+                          eval_episodes=1, checkpoint_freq=0, progress_bar=False, tensorboard=False,
+                          policy_kwargs={"log_std_init": -0.5}))
+    before = PPO.load(start / "model.zip", device="cpu").policy.state_dict()
+    after = PPO.load(out / "final" / "model.zip", device="cpu").policy.state_dict()
+    held = [k for k in before if k.startswith(("mlp_extractor.policy_net", "action_net"))]
+    assert held and all((before[k] == after[k]).all() for k in held)
+    assert float(after["log_std"][0]) == -0.5  # the run's own exploration noise
+    assert any((before[k] != after[k]).any() for k in before if k.startswith(("mlp_extractor.value_net", "value_net")))
+    with open(out / "eval.csv") as f:
+        assert int(next(csv.DictReader(f))["timesteps"]) == 0

@@ -231,6 +231,10 @@ class LeaderboardEvalCallback(BaseCallback):
     def _on_step(self) -> bool:
         return True
 
+    def _on_training_start(self) -> None:
+        if self.cfg.init_policy and not self.history:  # the started policy is a candidate too
+            self.evaluate()
+
     def _on_rollout_end(self) -> None:
         last = self.history[-1]["timesteps"] if self.history else 0
         if self.num_timesteps // self.freq > last // self.freq:
@@ -286,6 +290,34 @@ def write_eval_csv(path: Path, rows: list[dict]) -> None:
     atomic.write_text(path, buf.getvalue())
 
 
+class ValueWarmup(BaseCallback):
+    """``init_value_warmup``: the policy's parameters (its network and noise) take no gradient until
+    ``steps`` agent steps; the value function learns from the started policy's returns meanwhile."""
+
+    def __init__(self, steps: int):
+        super().__init__(verbose=0)
+        self.steps = int(steps)
+
+    def _policy_parameters(self):
+        p = self.model.policy
+        params = [*p.mlp_extractor.policy_net.parameters(), *p.action_net.parameters()]
+        return params + ([p.log_std] if hasattr(p, "log_std") else [])
+
+    def _hold(self, held: bool) -> None:
+        for q in self._policy_parameters():
+            q.requires_grad_(not held)
+
+    def _on_training_start(self) -> None:
+        self._hold(self.num_timesteps < self.steps)
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_rollout_end(self) -> None:  # the update that follows uses the new setting
+        if self.num_timesteps >= self.steps:
+            self._hold(False)
+
+
 def make_callbacks(run: RunContext, stop: StopRequest, resume_state: dict | None = None):
     """``(checkpoint callback, [callbacks])`` of a run (the evaluation restored from a checkpoint's state)."""
     cfg = run.cfg
@@ -293,4 +325,5 @@ def make_callbacks(run: RunContext, stop: StopRequest, resume_state: dict | None
     if evaluator is not None and resume_state is not None and resume_state.get("eval"):
         evaluator.restore(resume_state["eval"])
     ckpt = CheckpointCallback(run, int(cfg.checkpoint_freq), stop, evaluator)
-    return ckpt, [c for c in (ckpt, evaluator) if c is not None]
+    warmup = ValueWarmup(cfg.init_value_warmup) if cfg.init_policy and cfg.init_value_warmup else None
+    return ckpt, [c for c in (ckpt, evaluator, warmup) if c is not None]

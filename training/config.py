@@ -114,6 +114,9 @@ class Args:
                                          "policy folder (same algorithm and net_arch; e.g. a behaviour-cloned one, "
                                          "python -m training.imitation); the exploration noise is this run's "
                                          "log_std_init")
+    init_value_warmup: int = _opt(0, "agent steps at the start of an --init-policy run in which only the value "
+                                     "function learns (the policy and its noise held), so that the first policy "
+                                     "updates use a critic fitted to the started policy")
     out: str | None = _opt(None, "output folder (default runs/<env>_<algo|residual>_s<seed>)")
 
     # --- construction and checks
@@ -486,7 +489,7 @@ COUNTS = {  # setting: (lowest allowed value, what it counts)
     "ppo.batch_size": (1, "samples"), "ppo.n_epochs": (1, "epochs"),
     "sac.batch_size": (1, "samples"), "sac.buffer_size": (1, "transitions"), "sac.learning_starts": (0, "steps"),
     "td3.batch_size": (1, "samples"), "td3.buffer_size": (1, "transitions"), "td3.learning_starts": (0, "steps"),
-    "td3.policy_delay": (1, "gradient steps"),
+    "td3.policy_delay": (1, "gradient steps"), "init_value_warmup": (0, "agent steps"),
 }
 
 

@@ -25,7 +25,9 @@ PLAN_FILE = ROOT / "hyperparams" / "reproduce.yml"
 RUNS = ROOT / "runs" / "reproduce"
 SHIPPED_FILES = ("model.zip", "vecnormalize.pkl", "config.yaml", "policy.json", "base_agent.json", "COMMAND.txt",
                  "eval.csv")
-ENTRY_KEYS = {"algo", "residual", "seeds", "folders", "description", "total_timesteps", "eval_freq"}
+ENTRY_KEYS = {"algo", "residual", "seeds", "folders", "description", "total_timesteps", "eval_freq", "hyperparams",
+              "init_policy", "init_value_warmup", "imitation"}
+IMITATION_KEYS = {"expert", "demonstrations", "iterations", "episodes", "epochs"}
 
 
 def load_plan(path=PLAN_FILE) -> dict:
@@ -39,6 +41,9 @@ def load_plan(path=PLAN_FILE) -> dict:
             raise SystemExit(f"train.py: {path}: entry {name!r} has unknown key(s) {sorted(bad)}")
         if not e.get("seeds") or not e.get("folders"):
             raise SystemExit(f"train.py: {path}: entry {name!r} needs seeds and folders")
+        bad = set(e.get("imitation") or {}) - IMITATION_KEYS
+        if bad:
+            raise SystemExit(f"train.py: {path}: entry {name!r}: imitation has unknown key(s) {sorted(bad)}")
     return plan
 
 
@@ -46,10 +51,40 @@ def entry_args(entry: dict, env_id: str):
     """The parsed train.py command line of one (entry, env) and its text."""
     argv = ["--algo", entry["algo"], "--env", env_id, "--residual" if entry.get("residual") else "--no-residual",
             "--no-progress-bar"]
-    for key in ("total_timesteps", "eval_freq"):  # the plan's compute-sized overrides of hyperparams/<algo>.yml
+    for key in ("total_timesteps", "eval_freq", "init_value_warmup"):  # compute-sized overrides of the hyperparams
         if entry.get(key):
             argv += ["--" + key.replace("_", "-"), str(int(entry[key]))]
+    if entry.get("hyperparams"):
+        argv += ["--hyperparams", entry["hyperparams"]]
+    if entry.get("init_policy"):  # per env, "{seed}" filled in per seed (training.seeds)
+        argv += ["--init-policy", entry["init_policy"][env_id]]
     return parse_args(argv), argv
+
+
+def imitation_argv(entry: dict, env_id: str, out: Path) -> list[str]:
+    """The ``python -m training.imitation dagger`` command line of an imitation entry."""
+    im = entry["imitation"]
+    argv = ["dagger", "--expert", im["expert"], "--env", env_id, "--out", str(out),
+            "--seeds", *map(str, entry["seeds"])]
+    for key in ("iterations", "episodes", "epochs"):
+        if key in im:
+            argv += ["--" + key, str(int(im[key]))]
+    if im.get("demonstrations"):
+        from .imitation import dataset_id
+        argv += ["--dataset", dataset_id(env_id, im["expert"])]
+    return argv
+
+
+def run_imitation(entry: dict, env_id: str, out: Path) -> None:
+    """An imitation entry: its Minari demonstrations (recorded when not there), then DAgger per seed."""
+    import minari
+
+    from . import imitation
+
+    im = entry["imitation"]
+    if im.get("demonstrations") and imitation.dataset_id(env_id, im["expert"]) not in minari.list_local_datasets():
+        imitation.record(env_id, im["expert"], int(im["demonstrations"]))
+    imitation.main(imitation_argv(entry, env_id, out))
 
 
 def print_plan(rows: list[dict]) -> float:
@@ -79,8 +114,14 @@ def reproduce(names: list[str] | None = None, dry_run: bool = False, progress_ba
     for name in names:
         e = plan[name]
         for env_id, folder in e["folders"].items():
-            args, argv = entry_args(e, env_id)
             out = Path(runs) / folder
+            if e.get("imitation"):
+                cmd = "python -m training.imitation " + " ".join(shlex.quote(a) for a in imitation_argv(e, env_id, out))
+                rows.append({"entry": name, "env": env_id, "algo": "dagger", "residual": False, "seeds": list(e["seeds"]),
+                             "steps": 0, "command": cmd, "out": out, "folder": folder, "imitation": True,
+                             "steps_per_s": float("nan"), "estimate_s": 0.0})
+                continue
+            args, argv = entry_args(e, env_id)
             cfg = make_config(args, {"out": str(out / "seed0")})
             cmd = "python train.py " + " ".join(shlex.quote(a) for a in argv) + " --seeds " + " ".join(
                 map(str, e["seeds"])) + f" --out {out.relative_to(ROOT) if out.is_relative_to(ROOT) else out}"
@@ -98,6 +139,10 @@ def reproduce(names: list[str] | None = None, dry_run: bool = False, progress_ba
         print_plan(rows)
         return rows
     for r in rows:
+        if r.get("imitation"):
+            run_imitation(plan[r["entry"]], r["env"], r["out"])
+            install(r["out"], r["folder"], baselines)
+            continue
         if progress_bar is False:
             r["args"].progress_bar = False
         train_seeds(r["args"], r["seeds"], ["train.py", *r["argv"]], {"out": str(r["out"])})
@@ -138,6 +183,10 @@ def write_record(name: str, entry: dict, baselines=None) -> Path:
            "description": entry.get("description", ""), "training_seeds": list(entry["seeds"]),
            "circuits": circuits,
            "reproduce": f"python train.py --reproduce {name}"}
+    if entry.get("imitation"):
+        rec["imitation"] = dict(entry["imitation"])
+    if entry.get("init_policy"):
+        rec["init_policy"] = dict(entry["init_policy"])
     path = Path(baselines or baselines_dir()) / f"{name}.json"
     atomic.write_text(path, json.dumps(rec, indent=2) + "\n")
     return path
