@@ -143,14 +143,28 @@ def _record_notes(specs) -> dict:
 
 
 def learned_kinds(specs, env_id: str) -> dict:
-    """``{spec: "pure" | "residual"}`` for the learned (SB3) policies among ``specs``, as loaded on ``env_id``."""
+    """``{spec: "pure" | "pure-demonstrations" | "residual"}`` for the learned (SB3) policies among ``specs``,
+    as loaded on ``env_id``; a pure entry whose record names demonstrations (``imitation``) or a started
+    network (``init_policy``) is "pure-demonstrations"."""
     import agents
     from agents.sb3 import SB3Agent
     from pumpcyl_gym.evaluation.suites import get_env
 
+    def record(spec):
+        try:
+            return agents.load_baseline(spec) if isinstance(spec, str) else dict(spec)
+        except (FileNotFoundError, ValueError, TypeError):
+            return {}
+
     env = get_env(env_id)
     built = {s: agents.make_agent(s, env) for s in specs}
-    return {s: "residual" if a.residual else "pure" for s, a in built.items() if isinstance(a, SB3Agent)}
+    kinds = {}
+    for s, a in built.items():
+        if isinstance(a, SB3Agent):
+            rec = record(s)
+            kinds[s] = "residual" if a.residual else (
+                "pure-demonstrations" if rec.get("imitation") or rec.get("init_policy") else "pure")
+    return kinds
 
 
 def seed_groups(specs, envs) -> dict:

@@ -227,7 +227,7 @@ def dagger(cfg, expert: str, iterations: int, episodes: int, epochs: int, lr: fl
         t0 = time.time()
         fit_rms = learner.fit(obs, act, epochs, lr)
         m = validate(cfg, learner, eval_episodes)
-        row = {"round": k, "samples": len(obs), "fit_rms_action": fit_rms, "selection": m["score"],
+        row = {"round": k, "timesteps": len(obs), "fit_rms_action": fit_rms, "selection": m["score"],
                "rms_pos_err_mm": m["rms_pos_err_mm"], "energy_net_kJ": m["energy_net_kJ"]}
         if best is None or m["score"] < best[0]:
             best = (m["score"], copy.deepcopy(learner.model.policy.state_dict()), copy.deepcopy(learner.venv.obs_rms))
@@ -255,6 +255,13 @@ def eval_csv(log: list[dict]) -> bytes:
     return buf.getvalue().encode()
 
 
+def command_text(command: str, samples: int, wall_s: float) -> str:
+    """``COMMAND.txt`` of an imitation run (the steps are the labelled agent steps it trained on)."""
+    from .artifacts import git_revision
+    return (f"{command}\n# code: {git_revision()}\n# steps: {samples} (labelled agent steps)\n"
+            f"# wall time: {wall_s:.1f} s ({wall_s / 60:.1f} min), torch threads 1, 1 env, one process\n")
+
+
 def run(cfg, method: str, expert: str, iterations: int, episodes: int, epochs: int, lr: float,
         dataset: str | None, command: str) -> Path:
     """One imitation run into ``cfg["out"]``: a policy folder with ``eval.csv`` and ``COMMAND.txt``."""
@@ -266,10 +273,9 @@ def run(cfg, method: str, expert: str, iterations: int, episodes: int, epochs: i
     learner, log = dagger(cfg, expert, iterations, episodes, epochs, lr, demos)
     wall = time.time() - t0
     out = learner.save(Path(cfg["out"]), {"method": method, "expert": expert, "dataset": dataset, "rounds": len(log),
-                                          "samples": log[-1]["samples"], "wall_s": wall, "code": git_revision()},
+                                          "timesteps": log[-1]["timesteps"], "wall_s": wall, "code": git_revision()},
                        {"eval.csv": eval_csv(log)})
-    atomic.write_text(out / "COMMAND.txt", f"{command}\n# code: {git_revision()}\n# wall time: {wall:.1f} s "
-                                          f"({wall / 60:.1f} min), torch threads 1\n")
+    atomic.write_text(out / "COMMAND.txt", command_text(command, log[-1]["timesteps"], wall))
     print(f"wrote {out} ({wall:.0f} s)", flush=True)
     return out
 
