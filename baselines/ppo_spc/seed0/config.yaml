@@ -1,6 +1,6 @@
-env: SPC-v0
+env: SPC-v1
 algo: ppo
-hyperparams: hyperparams/ppo.yml:SPC-v0
+hyperparams: hyperparams/ppo.yml:SPC-v1
 total_timesteps: 300000
 n_envs: 4
 vec_env: batched
@@ -44,4 +44,4 @@ checkpoint_freq: 50000
 torch_threads: 1
 progress_bar: false
 tensorboard: true
-out: /work/main/runs/reproduce/ppo_spc/seed0
+out: /work/wt-train/runs/reproduce/ppo_spc/seed0
