@@ -43,13 +43,11 @@ dagger-mpc:
   imitation: {expert: mpc, demonstrations: 20, iterations: 3, episodes: 10, epochs: 30}
   folders: {SPC-v1: dagger_mpc_spc, DPC-v1: dagger_mpc_dpc}
   description: "pure network (MlpPolicy 64-64) trained by DAgger on the mpc entry (python -m training.imitation): the policy commands the motor speed"
-# PPO fine-tuning of the dagger-mpc policies (hyperparams/ppo_bc.yml), seed k from dagger-mpc's seed k;
-# 3 seeds and 60 k steps instead of 5 and 100 k where compute forbids more.
+# PPO fine-tuning of the dagger-mpc policies (hyperparams/ppo_bc.yml), seed k from dagger-mpc's seed k.
 ppo-bc:
   algo: ppo
   residual: false
-  seeds: [0, 1, 2]
-  total_timesteps: 60000
+  seeds: [0, 1, 2, 3, 4]
   hyperparams: hyperparams/ppo_bc.yml
   init_policy: {SPC-v1: "baselines/dagger_mpc_spc/seed{seed}", DPC-v1: "baselines/dagger_mpc_dpc/seed{seed}"}
   folders: {SPC-v1: ppo_bc_spc, DPC-v1: ppo_bc_dpc}
