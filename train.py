@@ -60,11 +60,13 @@ def main(argv=None) -> int:
     try:
         if args.resume is not None:
             others = [k for k, v in vars(args).items()
-                      if k not in ("resume", "progress_bar") and v not in (None, [], False)]
+                      if k not in ("resume", "progress_bar", "total_timesteps") and v not in (None, [], False)]
             if others:
                 flags = ", ".join("--" + k.replace("_", "-") for k in others)
-                ap.error(f"--resume takes its settings from OUT/config.yaml; drop {flags}")
-            resume(args.resume, ["train.py", *argv], progress_bar=args.progress_bar)
+                ap.error(f"--resume takes its settings from OUT/config.yaml (except a longer --total-timesteps); "
+                         f"drop {flags}")
+            resume(args.resume, ["train.py", *argv], progress_bar=args.progress_bar,
+                   total_timesteps=args.total_timesteps)
         elif args.sweep is not None:
             from training.sweep import run_sweep
             run_sweep(args.sweep, args.ray_address)

@@ -323,6 +323,25 @@ def test_sigint_saves_a_loadable_interrupted_run_and_resume_is_exact(tmp_path):
 
 
 @pytest.mark.slow
+def test_a_finished_run_continues_to_a_longer_budget_as_if_it_had_been_planned(tmp_path):
+    """train.py --resume OUT --total-timesteps N: a finished 2048-step run continued to 4096 steps ends with
+    the weights of a run planned for 4096 steps from the start; a shorter budget is refused."""
+    short = [a if a != "4096" else "2048" for a in RUN_ARGS]
+    out = train.train(train.make_config(train.build_parser().parse_args([*short, "--out", str(tmp_path / "run")])),
+                      ["train.py"])
+    with pytest.raises(SystemExit, match="below the run's own budget"):
+        train_py.main(["--resume", str(out), "--total-timesteps", "1024"])
+    assert train_py.main(["--resume", str(out), "--total-timesteps", "4096", "--no-progress-bar"]) == 0
+    ref = train.train(train.make_config(train.build_parser().parse_args([*RUN_ARGS, "--out", str(tmp_path / "ref")])),
+                      ["train.py"])
+    n_res, w_res = _params(out / "final")
+    n_ref, w_ref = _params(ref / "final")
+    assert n_res == n_ref == 4096
+    np.testing.assert_array_equal(w_res, w_ref)
+    assert agents.policy_folder.load_config(out / "config.yaml")["total_timesteps"] == 4096
+
+
+@pytest.mark.slow
 def test_sigterm_before_the_first_checkpoint_still_saves_a_resumable_run(tmp_path):
     import json
     import signal

@@ -145,11 +145,16 @@ def start_from(model, vec_env, path, log_std_init: float | None = None) -> None:
             vec_env.obs_rms = pickle.load(f).obs_rms
 
 
-def resume(out: Path, argv: list[str] | None = None, progress_bar: bool | None = None) -> Path:
-    """Continue the run in ``out`` from its last checkpoint (see ``docs/training.md``)."""
+def resume(out: Path, argv: list[str] | None = None, progress_bar: bool | None = None,
+           total_timesteps: int | None = None) -> Path:
+    """Continue the run in ``out`` from its last checkpoint (see ``docs/training.md``); with
+    ``total_timesteps`` above the run's own, a finished run continues to that longer budget (the new
+    budget is written into ``config.yaml``)."""
     import torch
+    import yaml
 
     from agents.sb3 import algo_class
+    from pumpcyl_gym import atomic
 
     from .callbacks import set_rng_states
 
@@ -160,6 +165,12 @@ def resume(out: Path, argv: list[str] | None = None, progress_bar: bool | None =
     cfg = Args.complete({**saved, "out": str(out)})
     if progress_bar is not None:
         cfg.progress_bar = progress_bar
+    if total_timesteps is not None:
+        if int(total_timesteps) < int(cfg.total_timesteps):
+            raise SystemExit(f"train.py: --resume {out} --total-timesteps {total_timesteps}: below the run's own "
+                             f"budget of {cfg.total_timesteps} steps")
+        cfg.total_timesteps = int(total_timesteps)
+        atomic.write_text(out / pf.CONFIG_FILE, yaml.safe_dump(cfg.saved(), sort_keys=False))
     check_counts(cfg)
     ckpts = checkpoint_folders(out)
     if not ckpts:
