@@ -200,13 +200,18 @@ def test_seeds_each_get_a_folder_and_the_best_is_chosen_on_validation(tmp_path):
 
 
 def test_reproduce_plan_lists_every_entry():
-    from training.reproduce import entry_args, load_plan
+    from training.imitation import build_parser
+    from training.reproduce import entry_args, imitation_argv, load_plan
 
     plan = load_plan()
-    assert {"ppo", "ppo-residual", "sac"} <= set(plan)
+    assert {"ppo", "ppo-residual", "sac", "dagger-mpc", "ppo-bc"} <= set(plan)
     for name, e in plan.items():
         assert len(e["seeds"]) >= (5 if e["algo"] == "ppo" else 3), name
         for env_id in e["folders"]:
+            if e.get("imitation"):  # a DAgger entry: its command line parses, one run per seed
+                a = build_parser().parse_args(imitation_argv(e, env_id, Path("runs/x")))
+                assert a.cmd == "dagger" and a.env == env_id and a.seeds == e["seeds"] and a.expert == "mpc"
+                continue
             args, _ = entry_args(e, env_id)
             cfg = train.make_config(args)
             assert cfg["algo"] == e["algo"] and cfg["residual"] == bool(e["residual"]) and cfg["env"] == env_id
@@ -214,3 +219,6 @@ def test_reproduce_plan_lists_every_entry():
             for key in ("total_timesteps", "eval_freq"):  # the plan's compute-sized overrides win
                 if key in e:
                     assert cfg[key] == e[key], (name, key)
+            if e.get("init_policy"):  # each seed starts from the imitation entry's policy of the same seed
+                assert cfg["init_policy"] == e["init_policy"][env_id] and "{seed}" in cfg["init_policy"]
+                assert cfg["hyperparams"].startswith("hyperparams/ppo_bc.yml")

@@ -281,8 +281,8 @@ def run(cfg, method: str, expert: str, iterations: int, episodes: int, epochs: i
 
 
 # ---------------------------------------------------------------- command line
-def main(argv: list[str] | None = None) -> None:
-    from .config import make_config
+def build_parser() -> argparse.ArgumentParser:
+    """The ``python -m training.imitation`` command line (record, bc, dagger)."""
     ap = argparse.ArgumentParser(prog="python -m training.imitation", description=__doc__.split("\n\n")[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
     r = sub.add_parser("record", help="expert episodes on training seeds as a Minari dataset")
@@ -308,7 +308,12 @@ def main(argv: list[str] | None = None) -> None:
             p.add_argument("--iterations", type=int, default=4)
             p.add_argument("--episodes", type=int, default=10, help="episodes per round")
             p.add_argument("--dataset", default=None, help="round 0's data (default: the expert's own episodes)")
-    a = ap.parse_args(argv)
+    return ap
+
+
+def main(argv: list[str] | None = None) -> None:
+    from .config import make_config
+    a = build_parser().parse_args(argv)
     if a.cmd == "record":
         print(f"wrote Minari dataset {record(a.env, a.expert, a.episodes, a.seed, a.dataset)}")
         return
