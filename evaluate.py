@@ -137,8 +137,9 @@ def _record_notes(specs) -> dict:
     for s in specs:
         if s in agents.baseline_specs():
             rec = agents.load_baseline(s)
-            if rec.get("trained_on_previous_physics"):
-                notes[s] = "trained on the previous physics (before the pilot-operated check valve and seal-friction model of the v1 envs)"
+            prev = rec.get("trained_on_previous_physics")
+            if prev:
+                notes[s] = f"trained on {prev}" if isinstance(prev, str) else "trained on an earlier physics"
     return notes
 
 
