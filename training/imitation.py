@@ -312,7 +312,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> None:
+    import torch
+
     from .config import make_config
+    torch.set_num_threads(1)  # the fits and the policy's actions: the same sums in every process
     a = build_parser().parse_args(argv)
     if a.cmd == "record":
         print(f"wrote Minari dataset {record(a.env, a.expert, a.episodes, a.seed, a.dataset)}")
