@@ -54,6 +54,8 @@ ALGOS = {  # train.py --algo NAME: (module, class)
     "ppo": ("stable_baselines3", "PPO"),
     "sac": ("stable_baselines3", "SAC"),
     "td3": ("stable_baselines3", "TD3"),
+    "tqc": ("sb3_contrib", "TQC"),
+    "crossq": ("sb3_contrib", "CrossQ"),
 }
 ON_POLICY = ("ppo",)
 SEEDS_FILE = "seeds.json"

@@ -1,4 +1,4 @@
-"""train.py --algo sac|td3 (pure and residual) on the batched env, loading any algorithm through
+"""train.py --algo sac|td3|tqc|crossq (pure and residual) on the batched env, loading any algorithm through
 make_agent("sb3:PATH"), the typed options and hyperparams/<algo>.yml sections, multi-seed folders
 (best seed chosen on validation only) and the reproduction plan."""
 
@@ -60,7 +60,8 @@ def actions(env, agent, n=60):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("algo, residual", [("sac", False), ("td3", False), ("sac", True)])
+@pytest.mark.parametrize("algo, residual", [("sac", False), ("td3", False), ("sac", True), ("tqc", False),
+                                            ("crossq", False)])
 def test_off_policy_smoke_training_loads_through_sb3(tmp_path, algo, residual):
     cfg = tiny(tmp_path, algo, "DPC-v1" if residual else "SPC-v1", residual)
     out = train.train(cfg, ["train.py", "--test"])
@@ -71,7 +72,7 @@ def test_off_policy_smoke_training_loads_through_sb3(tmp_path, algo, residual):
     assert [p.name for p in ck] == ["step_000000200"] and (ck[0] / train.REPLAY_FILE).exists()
     env = gym.make(cfg["env"])
     agent = agents.make_agent(f"sb3:{out}", env)
-    assert type(agent.model).__name__ == algo.upper()
+    assert type(agent.model).__name__.lower() == algo
     assert (agent.composer is not None) == residual
     a = actions(env, agent)
     np.testing.assert_array_equal(a, actions(env, agents.make_agent(f"ppo:{out}", env)))  # ppo: loads it too

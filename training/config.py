@@ -28,7 +28,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 HYPERPARAMS_DIR = ROOT / "hyperparams"
-ALGOS = ("ppo", "sac", "td3")  # agents.sb3.ALGOS: the SB3 class of each
+ALGOS = ("ppo", "sac", "td3", "tqc", "crossq")  # agents.sb3.ALGOS: the SB3 / sb3-contrib class of each
 
 ALGO_DEFAULTS: dict = {  # hyperparameters per algorithm (SB3 keyword arguments), before hyperparams/<algo>.yml
     "ppo": {"learning_rate": 3.0e-4, "n_steps": 1024, "batch_size": 256, "n_epochs": 10, "gamma": 0.99,
@@ -39,12 +39,21 @@ ALGO_DEFAULTS: dict = {  # hyperparameters per algorithm (SB3 keyword arguments)
             "tau": 0.005, "gamma": 0.99, "train_freq": 1, "gradient_steps": 1, "policy_delay": 2,
             "target_policy_noise": 0.2, "target_noise_clip": 0.5,
             "noise_type": "normal", "noise_std": 0.1},  # exploration noise (rl-zoo3 keys; built by build_model)
+    # sb3-contrib: TQC (Kuznetsov et al. 2020), SAC's settings with its quantile critics at their defaults;
+    # CrossQ (Bhatt et al. 2024): batch-normalised critics without target networks, its paper's lr 1e-3
+    "tqc": {"learning_rate": 3.0e-4, "buffer_size": 300_000, "learning_starts": 10_000, "batch_size": 256,
+            "tau": 0.005, "gamma": 0.99, "train_freq": 1, "gradient_steps": 1, "ent_coef": "auto",
+            "top_quantiles_to_drop_per_net": 2},
+    "crossq": {"learning_rate": 1.0e-3, "buffer_size": 300_000, "learning_starts": 5_000, "batch_size": 256,
+               "gamma": 0.99, "train_freq": 1, "gradient_steps": 1, "ent_coef": "auto"},
 }
 NOISE_KEYS = ("noise_type", "noise_std")  # rl-zoo3's action-noise keys, turned into SB3's action_noise
 POLICY_KWARGS: dict = {  # default policy_kwargs per algorithm
     "ppo": {"net_arch": [64, 64], "log_std_init": -0.5, "activation_fn": "tanh"},
     "sac": {"net_arch": [256, 256], "activation_fn": "relu"},
     "td3": {"net_arch": [256, 256], "activation_fn": "relu"},
+    "tqc": {"net_arch": [256, 256], "activation_fn": "relu"},
+    "crossq": {"net_arch": [256, 256], "activation_fn": "relu"},
 }
 
 
@@ -72,7 +81,8 @@ class Args:
     code written against the configuration dict."""
 
     env: str = _opt("DPC-v1", "env id of a registered circuit (SPC-v1, DPC-v1, ...)", choices=env_ids)
-    algo: str = _opt("ppo", "SB3 algorithm: ppo (on-policy), sac, td3 (off-policy, replay buffer)", choices=ALGOS)
+    algo: str = _opt("ppo", "SB3 algorithm: ppo (on-policy), sac, td3 (off-policy, replay buffer); tqc, crossq "
+                            "(sb3-contrib, off-policy)", choices=ALGOS)
     hyperparams: str = _opt("auto", "hyperparameter file, rl-zoo3 style (sections keyed by env id, '-residual' "
                                     "for --residual): auto = hyperparams/<algo>.yml, none = only the defaults, "
                                     "or a path; recorded as PATH:SECTION")
@@ -96,6 +106,9 @@ class Args:
                     "e.g. learning_rate=1e-4", "--ppo")
     sac: dict = _kv(lambda: dict(ALGO_DEFAULTS["sac"]), "SAC hyperparameter KEY=VALUE (repeatable)", "--sac")  # noqa: RUF009
     td3: dict = _kv(lambda: dict(ALGO_DEFAULTS["td3"]), "TD3 hyperparameter KEY=VALUE (repeatable)", "--td3")  # noqa: RUF009
+    tqc: dict = _kv(lambda: dict(ALGO_DEFAULTS["tqc"]), "TQC hyperparameter KEY=VALUE (repeatable)", "--tqc")  # noqa: RUF009
+    crossq: dict = _kv(lambda: dict(ALGO_DEFAULTS["crossq"]), "CrossQ hyperparameter KEY=VALUE (repeatable)",  # noqa: RUF009
+                       "--crossq")
     policy_kwargs: dict = _kv(dict, "policy_kwargs KEY=VALUE (repeatable; defaults per algo: "  # noqa: RUF009
                               "training.config.POLICY_KWARGS), e.g. net_arch=[64,64]", "--policy-kwarg")
     eval_freq: int = _opt(20_000, "agent steps (all envs together) between evaluations (0: off)")
@@ -490,6 +503,9 @@ COUNTS = {  # setting: (lowest allowed value, what it counts)
     "sac.batch_size": (1, "samples"), "sac.buffer_size": (1, "transitions"), "sac.learning_starts": (0, "steps"),
     "td3.batch_size": (1, "samples"), "td3.buffer_size": (1, "transitions"), "td3.learning_starts": (0, "steps"),
     "td3.policy_delay": (1, "gradient steps"), "init_value_warmup": (0, "agent steps"),
+    "tqc.batch_size": (1, "samples"), "tqc.buffer_size": (1, "transitions"), "tqc.learning_starts": (0, "steps"),
+    "crossq.batch_size": (1, "samples"), "crossq.buffer_size": (1, "transitions"),
+    "crossq.learning_starts": (0, "steps"),
 }
 
 
