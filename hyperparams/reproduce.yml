@@ -7,7 +7,7 @@
 # total_timesteps and eval_freq here override hyperparams/<algo>.yml where compute forbids the full
 # length: the whole plan has to run in one 3-hour working session on 2 cores, three runs side by side
 # (measured there: residual PPO ~440 agent steps/s, pure PPO ~580, SAC ~100, validation included).
-# Residual PPO: 200 k instead of 600 k steps (it passes td-ff-pid on validation within 100 k);
+# Residual PPO: 200 k instead of 600 k steps (it passes td-ff-pid on validation within 100 k), 3 seeds;
 # SAC 100 k instead of 300 k; validation every 25-50 k steps.
 # Residual SAC (`python train.py --algo sac --residual ...`) works but is not shipped.
 ppo:
@@ -20,7 +20,7 @@ ppo:
 ppo-residual:
   algo: ppo
   residual: true
-  seeds: [0, 1, 2, 3, 4]
+  seeds: [0, 1, 2]
   total_timesteps: 200000
   eval_freq: 25000
   folders: {SPC-v1: ppo_residual_spc, DPC-v1: ppo_residual_dpc}

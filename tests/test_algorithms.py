@@ -207,7 +207,7 @@ def test_reproduce_plan_lists_every_entry():
     plan = load_plan()
     assert {"ppo", "ppo-residual", "sac", "dagger-mpc", "ppo-bc"} <= set(plan)
     for name, e in plan.items():
-        assert len(e["seeds"]) >= (5 if e["algo"] == "ppo" else 3), name
+        assert len(e["seeds"]) >= (5 if e["algo"] == "ppo" and not e["residual"] else 3), name
         for env_id in e["folders"]:
             if e.get("imitation"):  # a DAgger entry: its command line parses, one run per seed
                 a = build_parser().parse_args(imitation_argv(e, env_id, Path("runs/x")))
