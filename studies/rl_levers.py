@@ -47,6 +47,11 @@ LEVERS = (
     Lever("SPC-v1", "reward", "PPO from scratch, seed 0, tracking weight 10",
           ("runs/levers/ppo_spc_track10_s0",),
           "python train.py --env SPC-v1 --seed 0 --reward-tracking-weight 10 --eval-freq 50000"),
+    Lever("SPC-v1", "algorithm", "CrossQ (sb3-contrib) from scratch, seed 0, 60 k steps",
+          ("runs/levers/crossq_spc_s0",),
+          "python train.py --algo crossq --env SPC-v1 --seed 0 --total-timesteps 60000 --eval-freq 10000"),
+    Lever("SPC-v1", "algorithm", "SAC from scratch, 100 k steps (the sac entry, trained on v0)", _seeds("baselines/sac_spc", 3),
+          "python train.py --reproduce sac"),
     Lever("SPC-v1", "demonstrations", "behaviour cloning of td-ff-pid (50 Minari episodes), no DAgger",
           ("runs/imitation/ablation/dagger_tdffpid_spc_s0",),
           "python -m training.imitation dagger --expert td-ff-pid --env SPC-v1 --dataset pumpcyl/SPC-v1/td-ff-pid-v0 "
