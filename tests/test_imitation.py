@@ -2,6 +2,8 @@
 the saved policy and train.py --init-policy."""
 from __future__ import annotations
 
+import pickle
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -139,3 +141,8 @@ def test_value_warmup_holds_the_started_policy_and_trains_the_critic(tmp_path):
     assert any((before[k] != after[k]).any() for k in before if k.startswith(("mlp_extractor.value_net", "value_net")))
     with open(out / "eval.csv") as f:
         assert int(next(csv.DictReader(f))["timesteps"]) == 0
+    # the started observation statistics are kept (updated, they would change what the network sees)
+    with open(start / "vecnormalize.pkl", "rb") as f, open(out / "final" / "vecnormalize.pkl", "rb") as g:
+        a, b = pickle.load(f), pickle.load(g)
+    np.testing.assert_array_equal(a.obs_rms.mean, b.obs_rms.mean)
+    np.testing.assert_array_equal(a.obs_rms.var, b.obs_rms.var)

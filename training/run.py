@@ -113,6 +113,10 @@ def train(cfg, argv: list[str] | None = None, report: Callable[[dict], None] | N
         model = build_model(cfg, vec_env, out)
         if cfg.init_policy:
             start_from(model, vec_env, cfg.init_policy, cfg.policy_kwargs.get("log_std_init"))
+            # the started policy's observation statistics stay as they are: updated by the new run's
+            # states, they would change what the started network sees (and the reward's statistics,
+            # with them, are not kept: hyperparams/ppo_bc.yml does not normalise the reward)
+            vec_env.training = False
         return model, None
 
     return _run(run, build, resumed_from=None)
@@ -120,7 +124,8 @@ def train(cfg, argv: list[str] | None = None, report: Callable[[dict], None] | N
 
 def start_from(model, vec_env, path, log_std_init: float | None = None) -> None:
     """Load the policy folder ``path``'s network weights into ``model`` (``--init-policy``) and its
-    observation statistics into ``vec_env``; the exploration noise is reset to ``log_std_init``."""
+    observation statistics into ``vec_env`` (which then keeps them: ``vec_env.training`` is set False by
+    :func:`train`); the exploration noise is reset to ``log_std_init``."""
     import torch
 
     from agents.sb3 import policy_algo
