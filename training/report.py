@@ -91,11 +91,12 @@ def compute_markdown(rows: list[dict]) -> str:
         lines.append(f"| {r['entry']} | {r['env']} | {len(r['seeds'])} | {statistics.median(steps):,.0f} | "
                      f"{min(walls) / 60:.1f}-{max(walls) / 60:.1f} | {sum(walls) / 3600:.2f} | "
                      f"{rate} | {r['seeds'][0]['setup']} | {', '.join(codes)} |")
-    lines += ["", (f"Total: {total / 3600:.2f} h of run time summed over the runs (the shipped runs went three side by "
-              "side on the 2-core machine, so each got about two thirds of a core; steps/s include the validation "
-              "episodes; the residual runs' setup says batched, they ran on DummyVecEnv: see docs/training.md). "
-              "Reproduce all: `python train.py --reproduce` (plan: `hyperparams/reproduce.yml`; "
-              "`--dry-run` estimates the time here and now).")]
+    lines += ["", (f"Total: {total / 3600:.2f} h of run time summed over the runs (on the 2-core machine, two or three "
+              "runs side by side, so each had one core or less; steps/s include the validation episodes; an imitation "
+              "entry's steps are its labelled agent steps, the expert's demonstrations and the policy's own DAgger "
+              "episodes, and its time includes the expert labelling every step). Reproduce all: `python train.py "
+              "--reproduce` (plan: `hyperparams/reproduce.yml`; `--dry-run` estimates the time of the RL entries "
+              "here and now).")]
     return "\n".join(lines) + "\n"
 
 
