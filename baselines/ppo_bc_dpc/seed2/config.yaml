@@ -1,0 +1,49 @@
+env: DPC-v1
+algo: ppo
+hyperparams: hyperparams/ppo_bc.yml:DPC-v1
+total_timesteps: 100000
+n_envs: 4
+vec_env: batched
+seed: 2
+residual: false
+residual_scale: 0.25
+residual_base: td-ff-pid
+reward_tracking_weight: 10.0
+reward_energy_weight: 0.1
+env_kwargs:
+  reference: random
+  randomize: true
+normalize:
+  norm_obs: true
+  norm_reward: false
+  clip_obs: 10.0
+  clip_reward: 10.0
+ppo:
+  learning_rate: 3.0e-05
+  n_steps: 1024
+  batch_size: 256
+  n_epochs: 5
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.1
+  ent_coef: 0.0
+  vf_coef: 0.5
+  max_grad_norm: 0.5
+policy_kwargs:
+  net_arch:
+  - 64
+  - 64
+  log_std_init: -3.0
+  activation_fn: tanh
+eval_freq: 12500
+eval_episodes: 8
+eval_metric: constrained
+eval_energy_tolerance: 0.05
+eval_reference_agent: td-ff-pid
+checkpoint_freq: 50000
+torch_threads: 1
+progress_bar: false
+tensorboard: true
+init_policy: baselines/dagger_mpc_dpc/seed2
+init_value_warmup: 20000
+out: runs/reproduce/ppo_bc_dpc/seed2
