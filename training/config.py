@@ -125,8 +125,8 @@ class Args:
     tensorboard: bool = _opt(True, "TensorBoard logs in OUT/tb")
     init_policy: str | None = _opt(None, "start from the network weights and observation statistics of this saved "
                                          "policy folder (same algorithm and net_arch; e.g. a behaviour-cloned one, "
-                                         "python -m training.imitation); the exploration noise is this run's "
-                                         "log_std_init")
+                                         "python -m training.imitation; '{seed}' in the path is this run's seed); the "
+                                         "exploration noise is this run's log_std_init")
     init_value_warmup: int = _opt(0, "agent steps at the start of an --init-policy run in which only the value "
                                      "function learns (the policy and its noise held), so that the first policy "
                                      "updates use a critic fitted to the started policy")

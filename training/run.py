@@ -111,8 +111,8 @@ def train(cfg, argv: list[str] | None = None, report: Callable[[dict], None] | N
                                clip_obs=nm["clip_obs"], clip_reward=nm["clip_reward"],
                                gamma=cfg.algo_kwargs.get("gamma", 0.99))
         model = build_model(cfg, vec_env, out)
-        if cfg.init_policy:
-            start_from(model, vec_env, cfg.init_policy, cfg.policy_kwargs.get("log_std_init"))
+        if cfg.init_policy:  # "{seed}" in the path: each seed starts from its own policy
+            start_from(model, vec_env, cfg.init_policy.format(seed=int(cfg.seed)), cfg.policy_kwargs.get("log_std_init"))
             # the started policy's observation statistics stay as they are: updated by the new run's
             # states, they would change what the started network sees (and the reward's statistics,
             # with them, are not kept: hyperparams/ppo_bc.yml does not normalise the reward)

@@ -75,10 +75,7 @@ def train_seeds(args, seeds: list[int], argv: list[str], overrides: dict | None 
             print(f"[seeds] seed {s}: resuming {folder}", flush=True)
             resume(folder, [*argv, "--resume", str(folder)], progress_bar=base["progress_bar"])
         else:
-            per_seed = {"seed": int(s), "out": str(folder)}
-            if base.init_policy and "{seed}" in base.init_policy:  # each seed starts from its own policy
-                per_seed["init_policy"] = base.init_policy.format(seed=int(s))
-            cfg = make_config(args, {**(overrides or {}), **per_seed})
+            cfg = make_config(args, {**(overrides or {}), "seed": int(s), "out": str(folder)})
             train(cfg, single_seed_argv(argv, s, folder))
         print(f"[seeds] seed {s}: {time.time() - t0:.0f} s", flush=True)
     doc = write_seeds_file(out, dirs, base["eval_metric"])
