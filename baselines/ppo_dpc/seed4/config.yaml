@@ -1,6 +1,6 @@
-env: DPC-v0
+env: DPC-v1
 algo: ppo
-hyperparams: hyperparams/ppo.yml:DPC-v0
+hyperparams: hyperparams/ppo.yml:DPC-v1
 total_timesteps: 300000
 n_envs: 4
 vec_env: batched
@@ -44,4 +44,4 @@ checkpoint_freq: 50000
 torch_threads: 1
 progress_bar: false
 tensorboard: true
-out: /work/main/runs/reproduce/ppo_dpc/seed4
+out: /work/wt-train/runs/reproduce/ppo_dpc/seed4
