@@ -1,9 +1,9 @@
-env: SPC-v0
+env: SPC-v1
 algo: ppo
-hyperparams: hyperparams/ppo.yml:SPC-v0-residual
+hyperparams: hyperparams/ppo.yml:SPC-v1-residual
 total_timesteps: 200000
 n_envs: 4
-vec_env: batched
+vec_env: dummy
 seed: 1
 residual: true
 residual_scale: 0.25
@@ -48,4 +48,4 @@ checkpoint_freq: 50000
 torch_threads: 1
 progress_bar: false
 tensorboard: true
-out: /work/main/runs/reproduce/ppo_residual_spc/seed1
+out: /work/wt-train/runs/reproduce/ppo_residual_spc/seed1
