@@ -184,6 +184,9 @@ def test_seeds_each_get_a_folder_and_the_best_is_chosen_on_validation(tmp_path):
     md = report.compute_markdown(rows)
     walls = [s["wall_s"] for s in rows[0]["seeds"]]
     assert "| multi | DPC-v1 | 2 | 256 |" in md and f"| {512 / sum(walls):.0f} |" in md
+    entries = report.entries_markdown(rows)  # what the best seed was trained with, from its config.yaml
+    assert f"| multi | DPC-v1 | PPO | 256 steps | 2 (best {rows[0]['best']}, on validation seeds) | tracking × 1.0, " \
+           "energy × 0.1, normalised | episode_seconds 0.5 | scratch |" in entries, entries
     png = report.plot_learning_curves(rows, tmp_path / "curves.png", {"DPC-v1": {"rms_pos_err_mm": 1.0,
                                                                                   "energy_net_kJ": 0.5}})
     assert png.stat().st_size > 10_000

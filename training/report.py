@@ -156,6 +156,55 @@ def plot_learning_curves(rows: list[dict], path: Path, references: dict | None =
     return path
 
 
+def _training_facts(r: dict) -> dict:
+    """What the best seed of a shipped entry was trained with, read from its config.yaml and the record."""
+    from agents import policy_folder as pf
+
+    rec = r["record"]
+    best = next((s for s in r["seeds"] if s["folder"].name == r["best"]), r["seeds"][0])
+    cfg = pf.load_config(best["folder"] / pf.CONFIG_FILE) if (best["folder"] / pf.CONFIG_FILE).exists() else {}
+    kw = dict(cfg.get("env_kwargs") or {})
+    ranges = kw.pop("randomization", None)
+    env = ", ".join(f"{k} {v}" for k, v in kw.items() if k not in ("reference", "randomize"))
+    wrappers = []
+    if cfg.get("residual"):
+        wrappers.append(f"residual on {cfg.get('residual_base', 'td-ff-pid')} × {cfg.get('residual_scale')}")
+    if ranges:
+        wrappers.append("randomisation " + ", ".join(f"{k} {v}" for k, v in ranges.items()))
+    if env:
+        wrappers.append(env)
+    if rec.get("trained_on_previous_physics"):
+        wrappers.append(f"trained on {rec['trained_on_previous_physics']}")
+    im = rec.get("imitation")
+    if im:
+        algo = (f"DAgger on {im['expert']} ({im.get('demonstrations', 0)} demonstrations, "
+                f"{im.get('iterations')} rounds × {im.get('episodes')} episodes)")
+        reward = "none (least squares on the expert's actions)"
+        started_from = f"its Minari demonstrations ({im['expert']} on training seeds)"
+    else:
+        algo = str(cfg.get("algo", rec.get("algo", "?"))).upper()
+        reward = (f"tracking × {cfg.get('reward_tracking_weight')}, energy × {cfg.get('reward_energy_weight')}"
+                  f"{', normalised' if (cfg.get('normalize') or {}).get('norm_reward') else ''}")
+    started = started_from if im else ""
+    if cfg.get("init_policy"):
+        started = f"{cfg['init_policy']} (critic warm-up {cfg.get('init_value_warmup', 0):,} steps)"
+    return {"algo": algo, "reward": reward, "wrappers": "; ".join(wrappers) or "none", "started": started or "scratch"}
+
+
+def entries_markdown(rows: list[dict]) -> str:
+    """How each shipped entry was trained: algorithm, budget, seeds, training reward, wrappers, start."""
+    lines = [("| entry | env | algorithm | budget per seed | seeds | training reward | wrappers, env settings | "
+              "started from |"), "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        f = _training_facts(r)
+        steps = [s["steps"] for s in r["seeds"] if s["steps"]]
+        unit = "labelled steps" if r["record"].get("imitation") else "steps"
+        budget = f"{statistics.median(steps):,.0f} {unit}" if steps else "?"
+        lines.append(f"| {r['entry']} | {r['env']} | {f['algo']} | {budget} | {len(r['seeds'])} "
+                     f"(best {r['best']}, on validation seeds) | {f['reward']} | {f['wrappers']} | {f['started']} |")
+    return "\n".join(lines) + "\n"
+
+
 def write_report(out_dir, baselines=None, with_reference: bool = True) -> list[Path]:
     from pumpcyl_gym import atomic
 
@@ -167,7 +216,8 @@ def write_report(out_dir, baselines=None, with_reference: bool = True) -> list[P
         else None
     png = plot_learning_curves(rows, out_dir / "learning_curves.png", refs)
     md = out_dir / "training_compute.md"
-    atomic.write_text(md, "# Compute of the shipped learned entries\n\n" + compute_markdown(rows))
+    atomic.write_text(md, "# Compute of the shipped learned entries\n\n" + compute_markdown(rows)
+                      + "\n## How each entry was trained\n\n" + entries_markdown(rows))
     return [png, md]
 
 
