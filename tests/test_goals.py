@@ -21,7 +21,8 @@ def board(air_combined_rms):
                      _ep("td-ff-pid", "heavy-paper", 1.0),
                      _ep("r", "air-paper", 2.0), _ep("r", "combined-random", air_combined_rms),
                      _ep("r", "heavy-paper", 9.0)],  # not an air case: does not count
-        "seed_stats": [{"entry": "p", "env": "SPC-v1", "suite": "random", "seeds": 5, "rms_pos_err_mm": {"iqm": 1.7}},
+        "seed_stats": [{"entry": "p", "env": "SPC-v1", "suite": "random", "seeds": 5,
+                        "rms_pos_err_mm": {"iqm": 1.7, "lo": 1.6, "hi": 1.85}},
                        {"entry": "p", "env": "SPC-v1", "suite": "robust", "seeds": 5, "rms_pos_err_mm": {"iqm": 2.9}}],
     }
 
@@ -73,4 +74,4 @@ def test_over_the_energy_allowance_is_never_met():
     md = "\n".join(goals_markdown(rows))
     assert "| SPC-v1 | pure | q | 1.00 | 2.00 | 1.100 (over) |" in md and "| no |" in md
     md = "\n".join(goals_markdown(learned_goals(board(2.9), {"p": "pure"})))
-    assert "| SPC-v1 | pure | p | 1.50 (1.70, 5 seeds) | 2.00 | 1.050 | 2.80 (2.90) vs 3.00 |" in md
+    assert "| SPC-v1 | pure | p | 1.50 (1.70 [1.60, 1.85], 5 seeds) | 2.00 | 1.050 | 2.80 (2.90) vs 3.00 |" in md

@@ -42,9 +42,9 @@ def learned_goals(board: dict, learned: dict[str, str], reference: str = REFEREN
     by = {(s["env"], s["agent"], s["suite"]): s for s in board["summaries"]}
     seed = {(r["entry"], r["env"], r["suite"]): r for r in board.get("seed_stats", [])}
 
-    def iqm(agent, env_id, suite, key="rms_pos_err_mm"):
+    def iqm(agent, env_id, suite, key="rms_pos_err_mm", part="iqm"):
         r = seed.get((agent, env_id, suite))
-        return r[key]["iqm"] if r and key in r else None
+        return r[key].get(part) if r and key in r else None
 
     rows = []
     for env_id in dict.fromkeys(s["env"] for s in board["summaries"]):
@@ -69,6 +69,7 @@ def learned_goals(board: dict, learned: dict[str, str], reference: str = REFEREN
             row = {"env": env_id, "goal": goal, "agent": best, "rms_mm": s["rms_pos_err_mm"],
                    "ref_rms_mm": ref["rms_pos_err_mm"], "energy_ratio": _net(s) / _net(ref),
                    "seed_iqm_rms_mm": iqm(best, env_id, "random"),
+                   "seed_ci_rms_mm": (iqm(best, env_id, "random", part="lo"), iqm(best, env_id, "random", part="hi")),
                    "seeds": (seed.get((best, env_id, "random")) or {}).get("seeds"),
                    "within_energy": bool(within),
                    "robust_rms_mm": rob and rob["rms_pos_err_mm"],
@@ -100,13 +101,15 @@ def goals_markdown(rows: list[dict], reference: str = REFERENCE, energy_toleranc
               f"the random suite in the IQM over at least {MIN_SEEDS} training seeds, and on the robust suite (best "
               f"seed and IQM); *pure from scratch*: the same, among the entries trained without demonstrations; "
               f"*residual*: the best residual policy beats it on the random suite, the robust suite and in every "
-              f"5 %-air case. Best = the entry's row above (its best seed on validation seeds); the IQM over all "
-              f"seeds in brackets, with the number of seeds."), "",
+              f"5 %-air case. Best = the entry's row above (its best seed on validation seeds); in brackets the IQM "
+              f"over all seeds with its 95 % stratified-bootstrap CI and the number of seeds."), "",
              (f"| env | goal | entry | random RMS [mm] (IQM over seeds) | {reference} | net E_el / {reference}'s | "
              f"robust RMS [mm] vs {reference} | 5 %-air cases RMS [mm] (entry / {reference}) | met |"),
              "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
-        iqm = (f" ({r['seed_iqm_rms_mm']:.2f}, {r.get('seeds') or '?'} seeds)"
+        lo, hi = r.get("seed_ci_rms_mm") or (None, None)
+        ci = f" [{lo:.2f}, {hi:.2f}]" if lo is not None and hi is not None else ""
+        iqm = (f" ({r['seed_iqm_rms_mm']:.2f}{ci}, {r.get('seeds') or '?'} seeds)"
                if r.get("seed_iqm_rms_mm") is not None else "")
         rob = air = "–"
         if r.get("robust_rms_mm") is not None and r.get("ref_robust_rms_mm") is not None:
