@@ -349,7 +349,6 @@ def compile_model() -> None:
     for circuit in CIRCUITS:
         system = PumpCylinderSystem(circuit, params, Bench(params.bench.mass))
         system.reset(0.5 * params.cylinder.stroke)
-        system.step(0.0, params.numerics.mechanism_step)
         system.instantaneous()
     grid = np.arange(3.0)
     rows = Rows(1, grid.size)

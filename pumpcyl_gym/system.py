@@ -17,12 +17,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from .circuits import get_circuit, integrator, linkage, pack, stepping
 from .circuits import layout as L
 from .components import accumulator as acc
 from .components import cylinder as cyl
+from .jit import njit
 from .params import ModelParams, ParameterError
 
 FAILURES = (None, "cavitation", "end_stop")  # what ended a step, by failure code

@@ -2,9 +2,8 @@
 on one shaft. The DPC's anti-cavitation check valves are the shared valve network of ``model.py``
 with pilot ratio 0.
 """
-from numba import njit
-
 from ..components import pump
+from ..jit import njit
 from . import layout as L
 
 

@@ -41,8 +41,8 @@ import math
 import types
 
 import numpy as np
-from numba import njit
 
+from ..jit import njit
 from . import layout as L
 from . import model
 from .model import bulk, rhs

@@ -20,8 +20,7 @@ inertia, the disturbance acts along the rod.
 """
 import math
 
-from numba import njit
-
+from ..jit import njit
 from . import layout as L
 
 MIN_SIN = 1e-9  # |sin ψ| floor: keeps dL/dθ finite at the (unreachable) dead points of the linkage

@@ -13,9 +13,9 @@
     servo:    Eq. 19;  drive: Eq. 32;  powers: Eq. 30-31.
 """
 import numpy as np
-from numba import njit
 
 from ..components import accumulator, cylinder, friction, oil, pump, servo, valves
+from ..jit import njit
 from . import dpc, linkage, spc
 from . import layout as L
 

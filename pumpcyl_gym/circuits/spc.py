@@ -3,9 +3,8 @@
 The SPC's two pilot-operated check valves (accumulator <-> each chamber, piloted by the opposite
 chamber) are the shared valve network of ``model.py`` with the pilot ratio of the parameters.
 """
-from numba import njit
-
 from ..components import pump
+from ..jit import njit
 from . import layout as L
 
 

@@ -6,15 +6,14 @@ the reduced linkage load is evaluated inside its right-hand side). The single an
 step each row through it (``envs/step_path.py``), so they share every line of the physics.
 """
 import numpy as np
-from numba import njit
 
+from ..jit import njit
 from . import integrator, linkage
 from . import layout as L
 from .model import rhs
 
 
-@njit(cache=True)
-def advance_steps(y, P, u, kind, h, n_sub, n_mech, dt_mech, t, dist, book):
+def _advance_steps(y, P, u, kind, h, n_sub, n_mech, dt_mech, t, dist, book):
     """Advance y (in place) by n_mech mechanism steps of dt_mech = n_sub·h seconds from time t (s) with
     the inputs u (command set by the caller; u is updated). Returns (cavitation clamps, time at the
     end s, average rod force on the mechanism over the last step N, electric power at the end W)."""
@@ -34,3 +33,11 @@ def advance_steps(y, P, u, kind, h, n_sub, n_mech, dt_mech, t, dist, book):
     g = np.empty(L.NG)
     p_elec = rhs(y, P, u, kind, dy, g)
     return clamps, t, f_rod, p_elec
+
+
+# the compiled call from Python (``PumpCylinderSystem.step``)
+advance_steps = njit(cache=True)(_advance_steps)
+# the same lines inlined into the envs' row kernels (``envs/step_path.py``): each compiled entry point
+# carries the machine code of everything it calls, so one layer less is one emission of the whole model
+# less when the cache is cold
+advance_steps_inline = njit(inline="always")(_advance_steps)

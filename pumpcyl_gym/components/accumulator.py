@@ -6,7 +6,7 @@ stop and above p0·r^N on the gas-side stop: there the gas volume is fixed (the 
 pressure of Eq. 29 takes up the difference) and only the oil-air mixture in the port volume is
 compliant. The node pressure is the state; its compliance is C(p) = −dVg/dp + V_port/B(p).
 """
-from numba import njit
+from ..jit import njit
 
 
 @njit(cache=True)

@@ -3,7 +3,7 @@
 x is the piston position from fully retracted (0) to the stroke. The B-chamber volume uses AB (the
 paper prints AA in Eq. 25, a typo). Cylinder leakage is zero, as in the paper.
 """
-from numba import njit
+from ..jit import njit
 
 
 @njit(cache=True)

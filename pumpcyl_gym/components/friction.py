@@ -6,7 +6,7 @@ z is the mean bristle deflection (m); F_fr opposes motion (positive for v > 0).
 """
 import math
 
-from numba import njit
+from ..jit import njit
 
 
 @njit(cache=True)

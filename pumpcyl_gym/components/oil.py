@@ -15,7 +15,7 @@ air-laden volume never reaches zero absolute pressure.
 """
 import math
 
-from numba import njit
+from ..jit import njit
 
 
 @njit(cache=True)

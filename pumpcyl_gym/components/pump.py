@@ -6,7 +6,7 @@ Displacements enter per radian: V_rad = V_rev / (2π).
 """
 import math
 
-from numba import njit
+from ..jit import njit
 
 
 @njit(cache=True)

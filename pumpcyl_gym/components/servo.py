@@ -1,5 +1,5 @@
 """Servo motor (PMSM) under closed-loop speed control, second order (Eq. 19), and its drive (Eq. 32)."""
-from numba import njit
+from ..jit import njit
 
 
 @njit(cache=True)

@@ -13,7 +13,7 @@ which equals Eq. 27 for |Δp| ≫ Δp_tr.
 """
 import math
 
-from numba import njit
+from ..jit import njit
 
 
 @njit(cache=True)

@@ -11,10 +11,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from numba import njit
-
 from ..circuits import layout as L
 from ..components.cylinder import rod_force
+from ..jit import njit
 from .observation import CONSTANT_COLUMNS
 from .terms import CAVITATION_LIMIT
 

@@ -19,8 +19,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
+from ..jit import njit
 from .sensors import SIGNALS
 
 # observation scales (physical value / scale is about unit range)

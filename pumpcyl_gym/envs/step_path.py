@@ -13,10 +13,11 @@ brings what only it has: its system, its instruments (noise, delays) and its see
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
 
 from ..circuits import layout as L
-from ..circuits.stepping import advance_steps
+from ..circuits.stepping import advance_steps_inline
+from ..jit import njit
 from ..system import FAILURES, failure_code
 from . import info as I
 from . import observation as O
@@ -33,7 +34,7 @@ _HISTORY = [I.VALUE_KEYS.index(s) for s in I.HISTORY_KEYS]
 _X, _X_REF = I.VALUE_KEYS.index("x"), I.VALUE_KEYS.index("x_ref")
 
 
-@njit(cache=True)
+@njit(inline="always")
 def _advance_row(i, Y, P, U, D, B, F, Z, compiled, run, cmd):
     """Row i of advance_rows: step it if compiled (a Python-load row has stepped already, its E0, H0 and
     CLAMPS set), then its step counter, command, clamps since reset, failure code and net energy E_NET."""
@@ -44,8 +45,8 @@ def _advance_row(i, Y, P, U, D, B, F, Z, compiled, run, cmd):
     if compiled[i]:
         f[_E0], f[_H0] = B[i, L.E_ELEC_IN] - B[i, L.E_ELEC_OUT], B[i, L.END_STOP_HOLDS]
         U[i, L.U_CMD] = cmd[i]
-        z[_CLAMPS], f[_T], f[_F_ROD], f[_P_ELEC] = advance_steps(Y[i], P[i], U[i], z[_KIND], f[_H], z[_NSUB],
-                                                                 z[_NMECH], f[_DTM], f[_T], D[i], B[i])
+        z[_CLAMPS], f[_T], f[_F_ROD], f[_P_ELEC] = advance_steps_inline(Y[i], P[i], U[i], z[_KIND], f[_H], z[_NSUB],
+                                                                        z[_NMECH], f[_DTM], f[_T], D[i], B[i])
     f[_CMD] = cmd[i]
     z[_K] += 1
     z[_CAVITATION] += z[_CLAMPS]
