@@ -341,7 +341,7 @@ def compile_model() -> None:
     Everything else (the batched kernels, the gas energy, ...) compiles, and is cached, on first use."""
     from .circuits import CIRCUITS
     from .envs import info, observation
-    from .envs.step_path import Rows, advance_rows_serial, info_rows
+    from .envs.step_path import Rows, advance_rows, info_rows
     from .mechanism.bench import Bench
     from .params import ModelParams
     from .system import PumpCylinderSystem
@@ -354,8 +354,8 @@ def compile_model() -> None:
     rows = Rows(1, grid.size)
     rows.load(0, system, grid, grid, params.numerics.mechanism_step, np.ones(len(observation.CONSTANT_COLUMNS)),
               _NoInstruments)
-    advance_rows_serial(rows.Y, rows.P, rows.U, rows.D, rows.B, rows.F, rows.Z, rows.compiled, rows.ready,
-                        np.zeros(1))
+    advance_rows(rows.Y, rows.P, rows.U, rows.D, rows.B, rows.F, rows.Z, rows.compiled, rows.ready,
+                 np.zeros(1))
     info_rows(rows.Y, rows.B, rows.F, rows.Z, rows.XREF, rows.VREF, rows.CONST, 1.0, 1.0,
               np.zeros((1, len(info.VALUE_KEYS))), rows.ready, rows.SIG)
     columns = observation.layout((0.1,))

@@ -139,6 +139,46 @@ def bench_vector(env_id: str, mode: str, n: int, steps: int, seed: int = 0):
 PPO_CONFIG = {"n_steps": 256, "batch_size": 256, "n_epochs": 10}
 
 
+def bench_physics(env_id: str, n_rows: int = 16, steps: int = 1000, repeats: int = 5, seed: int = 0,
+                  randomize: bool = True, parallel: bool = False, commands: str = "uniform") -> float:
+    """Compiled physics per agent step, µs: the envs' step kernel (``step_path.advance_rows`` in one
+    thread, CPU time; ``parallel``: ``advance_compiled``, the rows shared among numba.get_num_threads()
+    threads as the batched env steps them, wall time) replaying ``steps``
+    random commands (``commands``: "uniform" in [-1, 1], or "gaussian": a standard normal clipped to
+    [-1, 1], the actions of SB3's initial PPO policy) on ``n_rows`` rows of the batched env from its reset (randomised), the rows'
+    arrays restored before each of ``repeats`` replays (the same trajectory every time); the minimum
+    over the replays per row and step. Only the compiled call is timed: no Python of the env."""
+    from pumpcyl_gym.envs import step_path
+    venv = gym.make_vec(env_id, num_envs=n_rows, vectorization_mode="vector_entry_point", randomize=randomize)
+    venv.reset(seed=seed)
+    r = venv.unwrapped._path.rows
+    arrays = (r.Y, r.P, r.U, r.D, r.B, r.F, r.Z)
+    start = [a.copy() for a in arrays]
+    rng = np.random.default_rng(seed)
+    a = (rng.uniform(-1.0, 1.0, (steps, n_rows)) if commands == "uniform"
+         else np.clip(rng.standard_normal((steps, n_rows)), -1.0, 1.0))
+    cmds = a * venv.unwrapped._path.max_motor_speed
+    run = np.ones(n_rows, dtype=np.bool_)
+    rows = venv.unwrapped._path.rows
+    if parallel:
+        def kernel(*_, cmd):
+            step_path.advance_compiled(rows, run, cmd)
+    else:
+        def kernel(*args, cmd):
+            step_path.advance_rows(*args, cmd)
+    clock = time.perf_counter if parallel else time.process_time
+    best = np.inf
+    for _ in range(repeats):
+        for a, a0 in zip(arrays, start):
+            a[...] = a0
+        t0 = clock()
+        for c in cmds:
+            kernel(*arrays, r.compiled, run, cmd=c)
+        best = min(best, clock() - t0)
+    venv.close()
+    return best / (steps * n_rows) * 1e6
+
+
 class _Clock:
     """Seconds spent in wrapped callables, by name."""
 
@@ -175,7 +215,7 @@ def bench_ppo(env_id: str, vec: str, n_envs: int, timesteps: int, seed: int = 0,
     ``rollout`` (collecting, incl. the policy's forward passes), ``train`` (the gradient updates), ``venv``
     (VecNormalize and everything under it), ``vecenv`` (the VecEnv under VecNormalize), ``env`` (the
     batched env's own step, or the sub-envs' steps of a DummyVecEnv), ``physics`` (the compiled
-    kernel of the envs' one step path, ``step_path.advance_rows`` / ``advance_rows_serial``)."""
+    kernel of the envs' one step path in all its threads, ``step_path.advance_compiled``)."""
     import numba
     import torch
     from stable_baselines3 import PPO
@@ -188,7 +228,7 @@ def bench_ppo(env_id: str, vec: str, n_envs: int, timesteps: int, seed: int = 0,
     if numba_threads is not None:
         numba.set_num_threads(numba_threads)
     clock = _Clock()
-    kernels = step_path.advance_rows, step_path.advance_rows_serial
+    kernel = step_path.advance_compiled
     try:
         inner = _ppo_venv(env_id, vec, n_envs, seed)
         if breakdown:
@@ -198,9 +238,8 @@ def bench_ppo(env_id: str, vec: str, n_envs: int, timesteps: int, seed: int = 0,
             else:
                 for e in inner.envs:
                     e.step = clock.wrap("env", e.step)
-            # the single env is a batch of one row: both step through these kernels
-            step_path.advance_rows = clock.wrap("physics", kernels[0])
-            step_path.advance_rows_serial = clock.wrap("physics", kernels[1])
+            # the single env is a batch of one row: both step through it
+            step_path.advance_compiled = clock.wrap("physics", kernel)
         venv = VecNormalize(inner, gamma=0.99)
         if breakdown:
             venv.step_wait = clock.wrap("venv", venv.step_wait)
@@ -228,7 +267,7 @@ def bench_ppo(env_id: str, vec: str, n_envs: int, timesteps: int, seed: int = 0,
         steps = model.num_timesteps
         venv.close()
     finally:
-        step_path.advance_rows, step_path.advance_rows_serial = kernels
+        step_path.advance_compiled = kernel
         numba.set_num_threads(threads)
     if breakdown:
         return fps, {k: v / steps * 1e6 for k, v in clock.seconds.items()}  # µs per agent step

@@ -332,7 +332,7 @@ def make_ros2(f, depends=None, constant=None, atol=None, rtol=None):
         ros2_advance); returns the scaled local error estimate."""
         n = L.NY
         f0, f1, fp = np.empty(n), np.empty(n), np.empty(n)
-        g0, g1, gp = np.zeros(L.NG_OUT), np.empty(L.NG), np.empty(L.NG)
+        g0, g1, gp = np.zeros(L.NG_OUT), np.empty(L.NG), np.empty(0)  # gp: the Jacobian needs no bookkeeping
         yp, k1, k2 = np.empty(n), np.empty(n), np.empty(n)
         J, W = np.empty((n, n)), np.empty((n, n))
         perm = np.empty(n, dtype=np.int64)
@@ -361,7 +361,7 @@ def make_ros2(f, depends=None, constant=None, atol=None, rtol=None):
         fp = np.empty(n)
         g0 = np.zeros(L.NG_OUT)  # the node bulk moduli after the bookkeeping, where f fills them
         g1 = np.empty(L.NG)
-        gp = np.empty(L.NG)
+        gp = np.empty(0)  # the Jacobian's evaluations need no bookkeeping
         yp = np.empty(n)
         k1 = np.empty(n)
         k2 = np.empty(n)

@@ -205,9 +205,12 @@ def rhs(y, P, u, kind, dy, g):
     else:
         dy[L.KA] = dy[L.KB] = 0.0
 
-    # power and energy bookkeeping (Eq. 30-32)
+    # power and energy bookkeeping (Eq. 30-32); none into a g without room for it (the integrator's
+    # finite-difference Jacobian needs only dy)
     p_shaft = omega * torque
     p_elec = servo.electric_power(p_shaft, P[L.DRIVE_EFFICIENCY])
+    if g.shape[0] < L.NG:
+        return p_elec
     p_cyl = f_hyd * v
     g[L.E_ELEC_IN] = max(p_elec, 0.0)
     g[L.E_ELEC_OUT] = max(-p_elec, 0.0)

@@ -173,7 +173,15 @@ def _interp(tq, grid, fp):
         return fp[m - 1]
     if tq <= grid[0]:
         return fp[0]
-    j = np.searchsorted(grid, tq, side="right") - 1
+    # np.searchsorted(grid, tq, side="right") − 1 by bisection: grid[j] <= tq < grid[j + 1] (a loop
+    # of its own compiles in a fraction of the time numba takes to type np.searchsorted)
+    j, hi = 0, m - 1
+    while hi - j > 1:
+        mid = (j + hi) // 2
+        if grid[mid] <= tq:
+            j = mid
+        else:
+            hi = mid
     return (fp[j + 1] - fp[j]) / (grid[j + 1] - grid[j]) * (tq - grid[j]) + fp[j]
 
 

@@ -4,7 +4,7 @@
 work on, the reference, the step counter, the command, the constants, the measured signals); a row
 of another :class:`Rows` can be taken as a view (:meth:`Rows.view`), which is how each sub-env of the
 batched env keeps its state in a row of the batch. :class:`StepPath` advances the rows that step
-(the compiled ones in one compiled call, :func:`advance_rows`, those with a load only Python can evaluate
+(the compiled ones by the compiled kernel, :func:`advance_compiled`, those with a load only Python can evaluate
 by their system's own ``step``), then computes for every row, once and for both envs: the info and
 the cost (:func:`info_rows`), the failure, the measured signals and the observation
 (``observation.observe``), the reward terms and a ``reward_fn``'s reward. Each row's env (`envs[i]`)
@@ -12,8 +12,8 @@ brings what only it has: its system, its instruments (noise, delays) and its see
 """
 from __future__ import annotations
 
+import numba
 import numpy as np
-from numba import prange
 
 from ..circuits import layout as L
 from ..circuits.stepping import advance_steps_inline
@@ -21,9 +21,10 @@ from ..jit import njit
 from ..system import FAILURES, failure_code
 from . import info as I
 from . import observation as O
+from . import row_threads
 from .terms import reward_terms, user_reward
 
-PARALLEL_MIN_ROWS = 4  # fewer compiled rows to step run in one thread (starting the threads costs more)
+PARALLEL_MIN_ROWS = 4  # fewer compiled rows to step run in one thread (waking helpers costs more)
 # the per-row numbers of Rows, packed in two arrays (few arguments: each costs a compiled call time)
 FLOAT_COLUMNS = ("T", "P_ELEC", "F_ROD", "H", "DTM", "CMD", "E0", "H0", "E_NET")
 INT_COLUMNS = ("kinds", "NSUB", "NMECH", "K", "CLAMPS", "CAVITATION", "FAILURE")
@@ -54,19 +55,21 @@ def _advance_row(i, Y, P, U, D, B, F, Z, compiled, run, cmd):
     f[_E_NET] = B[i, L.E_ELEC_IN] - B[i, L.E_ELEC_OUT] - f[_E0]
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, nogil=True)
 def advance_rows(Y, P, U, D, B, F, Z, compiled, run, cmd):
-    """One agent step of the rows `run` with the commands `cmd` (rad/s; see _advance_row), in parallel
-    over the rows (numba prange)."""
-    for i in prange(Y.shape[0]):
-        _advance_row(i, Y, P, U, D, B, F, Z, compiled, run, cmd)
-
-
-@njit(cache=True)
-def advance_rows_serial(Y, P, U, D, B, F, Z, compiled, run, cmd):
-    """advance_rows in one thread (for a few rows, where starting the threads costs more)."""
+    """One agent step of the rows `run` with the commands `cmd` (rad/s; see _advance_row), in this thread
+    (the GIL released: :func:`advance_compiled` runs it over chunks of rows in several threads)."""
     for i in range(Y.shape[0]):
         _advance_row(i, Y, P, U, D, B, F, Z, compiled, run, cmd)
+
+
+def advance_compiled(r: Rows, run: np.ndarray, cmd: np.ndarray) -> None:
+    """One agent step of the compiled rows of `r` among `run` (commands `cmd`, rad/s): :func:`advance_rows`
+    over chunks of the rows in ``numba.get_num_threads()`` threads (``row_threads``), in this thread alone
+    for fewer than ``PARALLEL_MIN_ROWS`` rows."""
+    n = r.Y.shape[0]
+    threads = numba.get_num_threads() if n >= PARALLEL_MIN_ROWS else 1
+    row_threads.ROW_THREADS.run(advance_rows, (r.Y, r.P, r.U, r.D, r.B, r.F, r.Z, r.compiled, run, cmd), n, threads)
 
 
 @njit(cache=True)
@@ -199,8 +202,7 @@ class StepPath:
                 self.moved, self.failed_row = True, -1
                 r.T[i], r.P_ELEC[i] = s.t, s.p_elec
         self.moved = True
-        kernel = advance_rows if len(rows) >= PARALLEL_MIN_ROWS else advance_rows_serial
-        kernel(r.Y, r.P, r.U, r.D, r.B, r.F, r.Z, r.compiled, run, cmd)
+        advance_compiled(r, run, cmd)
         for i, want in delayed:
             envs[i].instruments.command(want)
         if settle:

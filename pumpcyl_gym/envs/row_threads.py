@@ -1,0 +1,100 @@
+"""Stepping the rows of a batch in several threads: the calling thread and its helpers share them.
+
+The compiled row kernel releases the GIL, so Python threads can step disjoint chunks of rows at the
+same time. The calling thread starts on the chunks at once and the helpers take the chunks still left
+when they wake: a helper that wakes late (an idle virtual CPU can take longer to wake than a whole
+batch step takes) costs its share of the work, never a wait. numba's own ``prange`` splits the rows
+statically among its worker threads and waits for the last: in an SB3 training loop, where the
+workers sleep during the policy's forward pass, it ran no faster than one thread (docs/speed.md).
+
+Every row is stepped by one thread with the same compiled code, so the result does not depend on the
+split or the number of threads.
+"""
+from __future__ import annotations
+
+import os
+import threading
+
+CHUNKS_PER_THREAD = 2  # chunks of rows per thread: a late helper still finds work, few calls per step
+
+
+class RowThreads:
+    """A pool of helper threads (started on first use) that step chunks of rows with the caller."""
+
+    def __init__(self):
+        self._lock = threading.Lock()          # guards the job, its chunk counter and the busy count
+        self._done = threading.Condition(self._lock)
+        self._call = threading.Lock()          # one batch at a time
+        self._wake = threading.Event()
+        self._helpers: list[threading.Thread] = []
+        self._job = None                       # (kernel, arrays, chunk bounds)
+        self._next = 0
+        self._busy = 0
+        self._error: BaseException | None = None
+
+    def run(self, kernel, arrays: tuple, n_rows: int, threads: int) -> None:
+        """``kernel(*[a[lo:hi] for a in arrays])`` over chunks of the ``n_rows`` rows (the first axis of
+        every array), in up to ``threads`` threads, this one included; returns when every row is done
+        and re-raises the first exception a chunk raised."""
+        if threads <= 1 or n_rows < 2:
+            kernel(*arrays)
+            return
+        with self._call:
+            self._start(threads - 1)
+            size = max(1, -(-n_rows // (CHUNKS_PER_THREAD * threads)))
+            with self._lock:
+                self._job = (kernel, arrays, [(lo, min(lo + size, n_rows)) for lo in range(0, n_rows, size)])
+                self._next, self._error = 0, None
+            self._wake.set()
+            self._work()
+            with self._lock:
+                while self._busy:
+                    self._done.wait()
+                self._job, error = None, self._error
+            if error is not None:
+                raise error
+
+    def _start(self, helpers: int) -> None:
+        while len(self._helpers) < helpers:
+            t = threading.Thread(target=self._serve, name=f"pumpcyl-rows-{len(self._helpers)}", daemon=True)
+            t.start()
+            self._helpers.append(t)
+
+    def _serve(self) -> None:
+        while True:
+            self._wake.wait()
+            self._wake.clear()
+            self._work()
+
+    def _work(self) -> None:
+        """Step chunks of the current job until none is left."""
+        while True:
+            with self._lock:
+                job = self._job
+                if job is None or self._next >= len(job[2]):
+                    return
+                lo, hi = job[2][self._next]
+                self._next += 1
+                self._busy += 1
+            try:
+                job[0](*[a[lo:hi] for a in job[1]])
+            except BaseException as e:  # noqa: BLE001 (handed to the calling thread)
+                with self._lock:
+                    self._error = self._error or e
+            finally:
+                with self._lock:
+                    self._busy -= 1
+                    if not self._busy:
+                        self._done.notify_all()
+
+
+ROW_THREADS = RowThreads()
+
+
+def _after_fork() -> None:  # threads do not survive a fork: the child starts its own helpers
+    global ROW_THREADS
+    ROW_THREADS = RowThreads()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_after_fork)
