@@ -98,9 +98,8 @@ class BatchedVecEnv(VecEnv):
         actions = np.asarray(self._actions)
         if actions.shape == (n,):  # SB3 may squeeze a (n, 1) Box action
             actions = actions.reshape(n, 1)
-        obs, reward, terminated, truncated, info = self.benv.step(actions)
+        obs, reward, terminated, truncated, infos = self.benv.step_row_infos(actions)
         dones = terminated | truncated
-        infos = row_infos(info, n)
         for i, t in enumerate((truncated & ~terminated).tolist()):
             infos[i]["TimeLimit.truncated"] = t
         if dones.any():

@@ -182,3 +182,29 @@ def test_batched_equals_sync_with_sensors_delays_reward_fn_and_cost(kw):
     clean = trajectory(make("sync", "SPC-v1", **{k: v for k, v in kw.items() if k in ("mechanism",
                                                                                       "external_force")}), acts)
     assert not np.array_equal(a[5][0], clean[5][0])  # the sensors changed the observations
+
+
+def _reward_with_term(info):
+    return info["reward_tracking"], {"reward_own": 1.0 if info["failure"] else 0.5}
+
+
+@pytest.mark.parametrize("kw", [{"randomize": True}, {"mechanism": "bench", "reward_fn": _reward_with_term,
+                                                       "external_force": lambda t, x, v: 1e9 if t > 0.03 else 0.0}],
+                         ids=["randomised", "bench-end-stop-reward_fn"])
+def test_step_row_infos_is_step_with_its_info_split_per_sub_env(kw):
+    """The per-sub-env dicts of step_row_infos (the SB3 adapter's) hold what step's masked arrays hold
+    for each sub-env, key for key and type for type, through terminations and NEXT_STEP autoresets."""
+    from pumpcyl_gym.sb3 import row_infos
+    a, b = (make("vector_entry_point", "SPC-v1", n=3, episode_seconds=0.06, **kw) for _ in range(2))
+    a.reset(seed=4)
+    b.reset(seed=4)
+    ended = 0
+    for act in actions(40, 3):
+        oa, ra, ta, ua, info = a.step(act)
+        ob, rb, tb, ub, rows = b.unwrapped.step_row_infos(act)
+        assert np.array_equal(oa, ob) and np.array_equal(ra, rb) and np.array_equal(ta | ua, tb | ub)
+        split = row_infos(info, 3)
+        assert [list(r) for r in rows] == [list(r) for r in split]
+        assert all(x[k] == y[k] and type(x[k]) is type(y[k]) for x, y in zip(split, rows) for k in x)
+        ended += int((ta | ua).sum())
+    assert ended >= 3

@@ -117,6 +117,21 @@ class BatchedPumpCylinderEnv(VectorEnv):
         return obs, self._info(mask)
 
     def step(self, actions):
+        obs, reward, terminated, truncated, (run, codes, terms, infos) = self._step(actions, False)
+        info = self._info(np.ones(self.num_envs, dtype=np.bool_), run, codes, terms, infos)
+        return obs, reward, terminated, truncated, info
+
+    def step_row_infos(self, actions):
+        """:meth:`step` with the info as one dict per sub-env (a single env's info: the same keys and
+        values as the masked arrays of ``step`` hold for it) instead of batched arrays: what an SB3
+        VecEnv hands on, built once rather than batched and split again."""
+        obs, reward, terminated, truncated, (run, _, _, infos) = self._step(actions, True)
+        rows = [infos[i] if i in infos else self._path.info(i) for i in range(self.num_envs)]
+        return obs, reward, terminated, truncated, rows
+
+    def _step(self, actions, row_infos: bool):
+        """The step shared by :meth:`step` and :meth:`step_row_infos`; the info's parts (run, failure
+        codes, reward terms, the stepped rows' dicts where `row_infos` or a reward_fn asks for them)."""
         self._refusal.check("step")
         rows = self._path.rows
         if not rows.ready.all():
@@ -136,15 +151,14 @@ class BatchedPumpCylinderEnv(VectorEnv):
                 self._envs[i].reset()
                 self._stale[i] = False
             obs = self._path.observe(self._envs, run)
-            reward, terms, infos = self._path.rewards(run, codes, e_net)
+            reward, terms, infos = self._path.rewards(run, codes, e_net, infos=row_infos)
         except BaseException as exc:
             self._refusal.set(f"step() raised {type(exc).__name__}: {exc}")
             raise
         self._path.record_history(self._envs, run)
-        info = self._info(np.ones(self.num_envs, dtype=np.bool_), run, codes, terms, infos)
         terminated, truncated = np.array(codes) > 0, run & (rows.K >= self.n_steps)
         self._autoreset = terminated | truncated
-        return obs, np.array(reward), terminated, truncated, info
+        return obs, np.array(reward), terminated, truncated, (run, codes, terms, infos)
 
     def _info(self, mask, run=None, codes=None, terms=None, infos=None) -> dict[str, Any]:
         """The info as the sync vector env batches it (masked ``_key``): every key of ``info.py`` and
