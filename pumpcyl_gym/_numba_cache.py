@@ -12,11 +12,6 @@ module therefore installs a cache locator for the package's functions that
 :func:`prepare`, run at package import, discards corrupt cache files and, on a cold cache, compiles
 the model once under an exclusive file lock (announced by one line on stderr: what, about how long,
 where): processes started together wait for it and then load.
-
-The batched env's parallel loop uses numba's own ``workqueue`` threading layer unless
-``NUMBA_THREADING_LAYER`` says otherwise: the OpenMP layer's spin-waiting threads slow a parallel
-call down a hundredfold on a machine whose cores are busy with other work (measured: 45-90 µs per
-call with workqueue or a passive OpenMP wait policy, 8-12 ms with OpenMP's default).
 """
 from __future__ import annotations
 
@@ -215,8 +210,6 @@ def configure(env=os.environ) -> None:
     """Choose the cache directory and install the locator; before any numba module is imported."""
     if _State.configured:
         return
-    if not env.get("NUMBA_THREADING_LAYER"):
-        numba.config.THREADING_LAYER = "workqueue"
     _State.source_hash = source_hash()
     _State.directory, message = choose_directory(_State.source_hash, env)
     _State.writable = _State.directory is not None

@@ -8,6 +8,8 @@ Printed in one run, so that the machine yardstick shares the conditions of every
 
 - Pendulum-v1 under ``gym.make`` with pre-drawn random actions (the yardstick);
 - the single env (``gym.make``, pre-drawn random actions, default 10 s episodes, autoreset by hand);
+- the compiled physics per agent step (``bench_physics``: the envs' step kernel replaying random commands
+  on 16 rows in one thread, CPU µs; and on 64 rows in the env's threads, wall µs per row);
 - gymnasium's sync vector env (``vectorization_mode="sync"``);
 - the batched env (``vectorization_mode="vector_entry_point"``) at each N: steps/s summed over the
   sub-envs and the resident memory added per sub-env (measured in a fresh process);
@@ -20,6 +22,11 @@ Printed in one run, so that the machine yardstick shares the conditions of every
   each env next to Pendulum-v1's ``rgb_array`` frames/s (``--render-frames 0`` skips, ``--render-only``
   measures only these).
 
+``--against PATH`` instead compares this checkout with another one (a git worktree of the commit a
+change started from): cold and warm start, the compiled physics, the single env and SB3 PPO with its
+Pendulum-v1 yardstick, each in a fresh process (``scripts/speed_probe.py``), the two trees alternated
+``--against-repeats`` times, with the ratio this / start of every figure.
+
 Each env's figure also reads as simulated seconds per wall second (steps/s times the agent step dt).
 Ratios to Pendulum are printed next to each figure, each to a Pendulum run measured just before it
 (the load of a shared machine drifts during the run); on a shared machine only the ratios compare.
@@ -29,7 +36,13 @@ from __future__ import annotations
 
 import argparse
 import functools
+import json
 import os
+import pathlib
+import re
+import subprocess
+import sys
+import tempfile
 import time
 
 import gymnasium as gym
@@ -234,7 +247,7 @@ def bench_ppo(env_id: str, vec: str, n_envs: int, timesteps: int, seed: int = 0,
         if breakdown:
             inner.step_wait = clock.wrap("vecenv", inner.step_wait)
             if vec == "batched":
-                inner.benv.step = clock.wrap("env", inner.benv.step)
+                inner.benv.step_row_infos = clock.wrap("env", inner.benv.step_row_infos)
             else:
                 for e in inner.envs:
                     e.step = clock.wrap("env", e.step)
@@ -372,6 +385,8 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--steps", type=int, default=20000, help="agent steps per measurement")
     ap.add_argument("--sizes", type=int, nargs="+", default=list(SIZES), help="batched N values")
+    ap.add_argument("--physics-steps", type=int, default=1000,
+                    help="agent steps replayed per measurement of the compiled physics (16 rows)")
     ap.add_argument("--sync-envs", type=int, default=16, help="N of the sync vector env")
     ap.add_argument("--envs", nargs="+", default=list(env_ids()), help="env ids (default: every registered circuit)")
     ap.add_argument("--ppo-steps", type=int, default=16384, help="PPO timesteps per fps measurement")
@@ -387,7 +402,18 @@ def main(argv=None):
     ap.add_argument("--markdown", default="", help="also write the figures as a Markdown table to this file")
     ap.add_argument("--render-frames", type=int, default=500, help="frames per rgb_array measurement (0: none)")
     ap.add_argument("--render-only", action="store_true", help="measure only the rgb_array frames/s")
+    ap.add_argument("--against", default="", metavar="PATH",
+                    help="only compare this checkout with the one at PATH (say a git worktree of the commit a change "
+                         "started from): cold and warm start, compiled physics, single env and SB3 PPO, each in fresh "
+                         "processes, the two trees alternated")
+    ap.add_argument("--against-repeats", type=int, default=2, help="alternations of the --against comparison")
+    ap.add_argument("--against-only", default="", metavar="REGEX",
+                    help="compare only the measurements whose label matches (default: all)")
     args = ap.parse_args(argv)
+    if args.against:
+        print_comparison(compare(args.against, args.envs, args.against_repeats, args.against_only), args.against,
+                         args.markdown)
+        return
     print(f"{os.cpu_count()} CPU cores, numba threads {_numba_threads()}")
     rows = []
 
@@ -425,6 +451,11 @@ def main(argv=None):
         if not _has_batched():
             print(f"{env_id}: no batched env (vector_entry_point) in this version")
             continue
+        report(f"{env_id} compiled physics per agent step, one thread", bench_physics(env_id, steps=args.physics_steps),
+               1.0, unit="µs CPU")
+        report(f"{env_id} compiled physics per agent step, N=64 in the env's threads",
+               bench_physics(env_id, n_rows=64, steps=max(50, args.physics_steps // 4), parallel=True), 1.0,
+               unit="µs wall")
         batched[env_id] = {}
         for n in args.sizes:
             p = near()
@@ -448,6 +479,86 @@ def main(argv=None):
               f"runs alternated {args.breakdown_repeats}x; wall time per agent step; 1 M steps: 10^6 / fps")
         print_breakdown(ppo_breakdown(args.envs, args.ppo_envs, args.breakdown_steps, args.breakdown_n_steps,
                                       args.breakdown_repeats), args.markdown)
+
+
+# the measurements of a before/after comparison: (label, unit, probe arguments; "{env}" per env id)
+COMPARED = (
+    ("cold start: import + first make/reset/step, empty cache", "s CPU", ["cold"]),
+    ("warm start: the same, cache warm", "s CPU", ["warm"]),
+    ("{env} compiled physics per agent step, one thread", "µs CPU", ["physics", "{env}"]),
+    ("{env} compiled physics per agent step, batch of 16 in the env's threads", "µs wall", ["parallel", "{env}", "16"]),
+    ("{env} compiled physics per agent step, batch of 64 in the env's threads", "µs wall", ["parallel", "{env}", "64"]),
+    ("{env} single env", "steps/s", ["single", "{env}"]),
+    ("Pendulum-v1 SB3 PPO, DummyVecEnv (yardstick)", "fps", ["ppo", "Pendulum-v1"]),
+    ("{env} SB3 PPO, batched adapter", "fps", ["ppo", "{env}"]),
+)
+PROBE = pathlib.Path(__file__).resolve().parent.parent / "scripts" / "speed_probe.py"
+
+
+def _probe(tree: pathlib.Path, args: list, cache: str) -> dict:
+    """One measurement of scripts/speed_probe.py in a fresh process importing the package of `tree`."""
+    env = {**os.environ, "PYTHONPATH": str(tree), "NUMBA_CACHE_DIR": cache}
+    out = subprocess.run([sys.executable, str(PROBE), *args], env=env, capture_output=True, text=True, check=True)
+    result = json.loads(out.stdout.strip().splitlines()[-1])
+    if pathlib.Path(result.pop("package")).resolve() != (tree / "pumpcyl_gym").resolve():
+        raise RuntimeError(f"the probe imported the wrong package for {tree}")
+    return result
+
+
+def compare(against: str, envs, repeats: int = 2, only: str = "") -> list:
+    """Every measurement of COMPARED for the checkout at `against` (the tree at the start of a change) and
+    this one, alternated in fresh processes `repeats` times, so that the host's drift hits both alike;
+    cold starts on an empty cache each. Rows (label, unit, start values, these values, ratio list); the
+    PPO rows also as a ratio to Pendulum-v1's fps of the same repeat. ``only``: a regular expression, the
+    measurements whose label it matches (default all)."""
+    if not PROBE.exists():
+        raise SystemExit(f"--against needs a source checkout (no {PROBE})")
+    start = pathlib.Path(against).resolve()
+    if not (start / "pumpcyl_gym" / "__init__.py").exists():
+        raise SystemExit(f"--against {against}: no pumpcyl_gym package in that directory")
+    trees = {"start": start, "this": pathlib.Path(__file__).resolve().parent.parent}
+    measures = []
+    for label, unit, args in COMPARED:
+        for env_id in (envs if any("{env}" in a for a in args) else [None]):
+            if not only or re.search(only, label.format(env=env_id)):
+                measures.append((label.format(env=env_id), unit, [a.format(env=env_id) for a in args]))
+    values = {(m[0], t): [] for m in measures for t in trees}
+    with tempfile.TemporaryDirectory() as tmp:
+        for _ in range(repeats):
+            for label, unit, args in measures:
+                for name, tree in trees.items():
+                    cache = os.path.join(tmp, name)
+                    if args[0] == "cold":
+                        cache = tempfile.mkdtemp(dir=tmp)
+                    elif not os.path.isdir(cache):
+                        _probe(tree, ["cold"], cache)  # compiles into the tree's cache (not measured)
+                    r = _probe(tree, args, cache)
+                    values[(label, name)].append(next(iter(r.values())))
+                    print(f"{label:75s} {name:5s} {values[(label, name)][-1]:10.2f} {unit}", flush=True)
+    rows = []
+    for label, unit, args in measures:
+        a, b = values[(label, "start")], values[(label, "this")]
+        rows.append((label, unit, a, b, [y / x for x, y in zip(a, b)]))
+    pend = next((r for r in rows if r[0].startswith("Pendulum-v1")), None)
+    for label, unit, a, b, _ in list(rows) if pend else []:
+        if unit == "fps" and not label.startswith("Pendulum-v1"):
+            rows.append((f"{label} / Pendulum-v1's", "×", [x / p for x, p in zip(a, pend[2])],
+                         [y / p for y, p in zip(b, pend[3])], None))
+    return rows
+
+
+def print_comparison(rows, against: str, markdown: str = "") -> None:
+    """The before/after table: each figure's range over the repeats, and this tree / the start's."""
+    lines = [f"| measurement (start: {against}) | unit | start | this tree | this / start |", "|---|---|---:|---:|---:|"]
+    for label, unit, a, b, ratio in rows:
+        fmt = "{:,.0f}" if max(a + b) >= 100 else "{:.2f}" if max(a + b) < 10 else "{:.1f}"
+        lines.append(f"| {label} | {unit} | {_span(a, fmt)} | {_span(b, fmt)} | "
+                     f"{'' if ratio is None else _span(ratio, '{:.2f}')} |")
+    text = "\n".join(lines)
+    print(text, flush=True)
+    if markdown:
+        with open(markdown, "a") as f:
+            f.write("\n" + text + "\n")
 
 
 def write_markdown(path: str, rows) -> None:

@@ -53,3 +53,23 @@ def test_benchmark_prints_every_row_and_writes_table_and_plot_only_when_asked(tm
                        text=True, timeout=600, cwd=tmp_path, check=False, env=ENV)
     assert r.returncode == 0, r.stderr[-3000:]
     assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and f"wrote {plot}" in r.stdout
+
+
+def test_against_compares_two_checkouts_in_fresh_processes(tmp_path):
+    """--against: every asked measurement for both trees (here this checkout twice), the figures and
+    the ratio this / start in one Markdown table; a directory without the package is refused."""
+    cmd = [sys.executable, "-m", "pumpcyl_gym.benchmark", "--against", str(ROOT), "--envs", "SPC-v1",
+           "--against-repeats", "1", "--against-only", "warm start|physics per agent step, one thread|single env",
+           "--markdown", str(tmp_path / "compare.md")]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=tmp_path, check=False, env=ENV)
+    assert r.returncode == 0, r.stderr[-3000:]
+    rows = [ln for ln in (tmp_path / "compare.md").read_text().splitlines() if ln.startswith("| ")]
+    assert [ln.split(" | ")[0] for ln in rows[1:]] == [
+        "| warm start: the same, cache warm", "| SPC-v1 compiled physics per agent step, one thread",
+        "| SPC-v1 single env"]
+    for ln in rows[1:]:
+        start, this, ratio = (float(c.replace("\u2009", "")) for c in ln.rstrip(" |").split(" | ")[2:5])
+        assert start > 0 and this > 0 and ratio == pytest.approx(this / start, rel=0.02)
+    r = subprocess.run([*cmd[:4], str(tmp_path), *cmd[5:]], capture_output=True, text=True, timeout=120,
+                       cwd=tmp_path, check=False, env=ENV)
+    assert r.returncode != 0 and "no pumpcyl_gym package" in r.stderr

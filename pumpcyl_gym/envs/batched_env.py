@@ -8,7 +8,7 @@ arrays with their ``_key`` masks, sub-env i seeded seed + i, gymnasium 1.x NEXT_
 infos to the bit: it runs the single env's step path (``step_path.StepPath``) over N rows instead of
 one. Reset (seeding, randomisation, reference, payload, static equilibrium) is done by N ordinary
 :class:`PumpCylinderEnv` objects, each keeping its step state in a row of the batch
-(``PumpCylinderEnv.use_rows``); the compiled rows advance in parallel (numba ``prange``), a sub-env
+(``PumpCylinderEnv.use_rows``); the compiled rows advance in several threads (``row_threads``), a sub-env
 whose load only Python can evaluate (bench ``external_force``) by its own system on its row.
 """
 from __future__ import annotations
