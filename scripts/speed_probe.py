@@ -11,7 +11,8 @@ step kernel), so it measures older trees too.
                                                   16 rows, uniform random commands, randomised)
     python scripts/speed_probe.py parallel ENV N  the same, N rows in the env's own threads, wall µs per row
     python scripts/speed_probe.py single ENV      single env agent steps/s (pre-drawn random actions)
-    python scripts/speed_probe.py ppo ENV         SB3 PPO fps (16 envs, n_steps 256, batch 256, 10 epochs;
+    python scripts/speed_probe.py ppo ENV [STEPS] SB3 PPO fps over STEPS (default 20480; 16 envs, n_steps 256,
+                                                  batch 256, 10 epochs, after a 4096-step warm-up;
                                                   Pendulum-v1: the same PPO on a DummyVecEnv)
 """
 import json
@@ -99,7 +100,7 @@ def single(env_id: str) -> dict:
     return {"steps_per_s": len(acts) / (time.perf_counter() - t0)}
 
 
-def ppo(env_id: str) -> dict:
+def ppo(env_id: str, steps: int = 20480) -> dict:
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecNormalize
@@ -120,8 +121,9 @@ def ppo(env_id: str) -> dict:
                 n_epochs=10, verbose=0, device="cpu")
     model.learn(4096)  # warm-up: torch's first use
     t0 = time.perf_counter()
-    model.learn(20480, reset_num_timesteps=False)
-    return {"fps": 20480 / (time.perf_counter() - t0)}
+    model.learn(steps, reset_num_timesteps=False)
+    wall = time.perf_counter() - t0
+    return {"fps": steps / wall, "wall_s": wall}
 
 
 if __name__ == "__main__":
