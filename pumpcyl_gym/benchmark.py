@@ -488,7 +488,9 @@ COMPARED = (
     ("{env} compiled physics per agent step, one thread", "µs CPU", ["physics", "{env}"]),
     ("{env} compiled physics per agent step, batch of 16 in the env's threads", "µs wall", ["parallel", "{env}", "16"]),
     ("{env} compiled physics per agent step, batch of 64 in the env's threads", "µs wall", ["parallel", "{env}", "64"]),
+    ("Pendulum-v1 single env (yardstick)", "steps/s", ["single", "Pendulum-v1"]),
     ("{env} single env", "steps/s", ["single", "{env}"]),
+    ("{env} batched env N=64", "steps/s", ["batched", "{env}", "64"]),
     ("Pendulum-v1 SB3 PPO, DummyVecEnv (yardstick)", "fps", ["ppo", "Pendulum-v1"]),
     ("{env} SB3 PPO, batched adapter", "fps", ["ppo", "{env}"]),
 )
@@ -509,7 +511,7 @@ def compare(against: str, envs, repeats: int = 2, only: str = "") -> list:
     """Every measurement of COMPARED for the checkout at `against` (the tree at the start of a change) and
     this one, alternated in fresh processes `repeats` times, so that the host's drift hits both alike;
     cold starts on an empty cache each. Rows (label, unit, start values, these values, ratio list); the
-    PPO rows also as a ratio to Pendulum-v1's fps of the same repeat. ``only``: a regular expression, the
+    env's steps/s and PPO fps also as a ratio to Pendulum-v1's of the same repeat. ``only``: a regular expression, the
     measurements whose label it matches (default all)."""
     if not PROBE.exists():
         raise SystemExit(f"--against needs a source checkout (no {PROBE})")
@@ -539,11 +541,12 @@ def compare(against: str, envs, repeats: int = 2, only: str = "") -> list:
     for label, unit, args in measures:
         a, b = values[(label, "start")], values[(label, "this")]
         rows.append((label, unit, a, b, [y / x for x, y in zip(a, b)]))
-    pend = next((r for r in rows if r[0].startswith("Pendulum-v1")), None)
-    for label, unit, a, b, _ in list(rows) if pend else []:
-        if unit == "fps" and not label.startswith("Pendulum-v1"):
-            rows.append((f"{label} / Pendulum-v1's", "×", [x / p for x, p in zip(a, pend[2])],
-                         [y / p for y, p in zip(b, pend[3])], None))
+    for unit in ("steps/s", "fps"):  # the env rows as a ratio to the Pendulum-v1 yardstick of that unit
+        pend = next((r for r in rows if r[0].startswith("Pendulum-v1") and r[1] == unit), None)
+        for label, u, a, b, _ in list(rows) if pend else []:
+            if u == unit and not label.startswith("Pendulum-v1"):
+                rows.append((f"{label} / Pendulum-v1's", "×", [x / p for x, p in zip(a, pend[2])],
+                             [y / p for y, p in zip(b, pend[3])], None))
     return rows
 
 

@@ -10,7 +10,9 @@ step kernel), so it measures older trees too.
     python scripts/speed_probe.py physics ENV     compiled physics per agent step, µs (one thread, CPU;
                                                   16 rows, uniform random commands, randomised)
     python scripts/speed_probe.py parallel ENV N  the same, N rows in the env's own threads, wall µs per row
-    python scripts/speed_probe.py single ENV      single env agent steps/s (pre-drawn random actions)
+    python scripts/speed_probe.py single ENV      single env agent steps/s (pre-drawn random actions;
+                                                  Pendulum-v1 too, the yardstick)
+    python scripts/speed_probe.py batched ENV N   the batched env's agent steps/s summed over N sub-envs
     python scripts/speed_probe.py ppo ENV [STEPS] SB3 PPO fps over STEPS (default 20480; 16 envs, n_steps 256,
                                                   batch 256, 10 epochs, after a 4096-step warm-up;
                                                   Pendulum-v1: the same PPO on a DummyVecEnv)
@@ -100,6 +102,20 @@ def single(env_id: str) -> dict:
     return {"steps_per_s": len(acts) / (time.perf_counter() - t0)}
 
 
+def batched(env_id: str, n: int) -> dict:
+    import gymnasium as gym
+    import numpy as np
+
+    import pumpcyl_gym  # noqa: F401
+    venv = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point")
+    venv.reset(seed=0)
+    acts = np.random.default_rng(0).uniform(-1.0, 1.0, (max(100, 12000 // n), n, 1)).astype(np.float32)
+    t0 = time.perf_counter()
+    for a in acts:
+        venv.step(a)  # NEXT_STEP autoreset
+    return {"steps_per_s": acts.shape[0] * n / (time.perf_counter() - t0)}
+
+
 def ppo(env_id: str, steps: int = 20480) -> dict:
     import torch
     from stable_baselines3 import PPO
@@ -130,7 +146,8 @@ if __name__ == "__main__":
     what, *args = sys.argv[1:]
     if what == "warm":
         what = "cold"  # the same measurement; the caller keeps the cache
-    fn = {"cold": cold, "physics": physics, "parallel": parallel, "single": single, "ppo": ppo}[what]
+    fn = {"cold": cold, "physics": physics, "parallel": parallel, "single": single, "batched": batched,
+          "ppo": ppo}[what]
     out = fn(*[int(a) if a.isdigit() else a for a in args])
     import pumpcyl_gym
     out["package"] = os.path.dirname(pumpcyl_gym.__file__)

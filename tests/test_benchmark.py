@@ -66,10 +66,12 @@ def test_against_compares_two_checkouts_in_fresh_processes(tmp_path):
     rows = [ln for ln in (tmp_path / "compare.md").read_text().splitlines() if ln.startswith("| ")]
     assert [ln.split(" | ")[0] for ln in rows[1:]] == [
         "| warm start: the same, cache warm", "| SPC-v1 compiled physics per agent step, one thread",
-        "| SPC-v1 single env"]
-    for ln in rows[1:]:
+        "| Pendulum-v1 single env (yardstick)", "| SPC-v1 single env", "| SPC-v1 single env / Pendulum-v1's"]
+    for ln in rows[1:-1]:
         start, this, ratio = (float(c.replace("\u2009", "")) for c in ln.rstrip(" |").split(" | ")[2:5])
         assert start > 0 and this > 0 and ratio == pytest.approx(this / start, rel=0.02)
+    start, this = (float(c.replace("\u2009", "")) for c in rows[-1].split(" | ")[2:4])
+    assert 0 < start < 1 and 0 < this < 1  # our single env against Pendulum-v1's steps/s
     r = subprocess.run([*cmd[:4], str(tmp_path), *cmd[5:]], capture_output=True, text=True, timeout=120,
                        cwd=tmp_path, check=False, env=ENV)
     assert r.returncode != 0 and "no pumpcyl_gym package" in r.stderr
