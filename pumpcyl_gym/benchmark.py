@@ -481,18 +481,20 @@ def main(argv=None):
                                       args.breakdown_repeats), args.markdown)
 
 
-# the measurements of a before/after comparison: (label, unit, probe arguments; "{env}" per env id)
+# the measurements of a before/after comparison: (label, unit, probe arguments, the yardstick's arguments
+# measured just before it in the same tree's turn, or None); "{env}" per env id
+PENDULUM_SINGLE, PENDULUM_PPO = ["single", "Pendulum-v1"], ["ppo", "Pendulum-v1"]
 COMPARED = (
-    ("cold start: import + first make/reset/step, empty cache", "s CPU", ["cold"]),
-    ("warm start: the same, cache warm", "s CPU", ["warm"]),
-    ("{env} compiled physics per agent step, one thread", "µs CPU", ["physics", "{env}"]),
-    ("{env} compiled physics per agent step, batch of 16 in the env's threads", "µs wall", ["parallel", "{env}", "16"]),
-    ("{env} compiled physics per agent step, batch of 64 in the env's threads", "µs wall", ["parallel", "{env}", "64"]),
-    ("Pendulum-v1 single env (yardstick)", "steps/s", ["single", "Pendulum-v1"]),
-    ("{env} single env", "steps/s", ["single", "{env}"]),
-    ("{env} batched env N=64", "steps/s", ["batched", "{env}", "64"]),
-    ("Pendulum-v1 SB3 PPO, DummyVecEnv (yardstick)", "fps", ["ppo", "Pendulum-v1"]),
-    ("{env} SB3 PPO, batched adapter", "fps", ["ppo", "{env}"]),
+    ("cold start: import + first make/reset/step, empty cache", "s CPU", ["cold"], None),
+    ("warm start: the same, cache warm", "s CPU", ["warm"], None),
+    ("{env} compiled physics per agent step, one thread", "µs CPU", ["physics", "{env}"], None),
+    ("{env} compiled physics per agent step, batch of 16 in the env's threads", "µs wall",
+     ["parallel", "{env}", "16"], None),
+    ("{env} compiled physics per agent step, batch of 64 in the env's threads", "µs wall",
+     ["parallel", "{env}", "64"], None),
+    ("{env} single env", "steps/s", ["single", "{env}"], PENDULUM_SINGLE),
+    ("{env} batched env N=64", "steps/s", ["batched", "{env}", "64"], PENDULUM_SINGLE),
+    ("{env} SB3 PPO, batched adapter", "fps", ["ppo", "{env}"], PENDULUM_PPO),
 )
 PROBE = pathlib.Path(__file__).resolve().parent.parent / "scripts" / "speed_probe.py"
 
@@ -510,9 +512,10 @@ def _probe(tree: pathlib.Path, args: list, cache: str) -> dict:
 def compare(against: str, envs, repeats: int = 2, only: str = "") -> list:
     """Every measurement of COMPARED for the checkout at `against` (the tree at the start of a change) and
     this one, alternated in fresh processes `repeats` times, so that the host's drift hits both alike;
-    cold starts on an empty cache each. Rows (label, unit, start values, these values, ratio list); the
-    env's steps/s and PPO fps also as a ratio to Pendulum-v1's of the same repeat. ``only``: a regular expression, the
-    measurements whose label it matches (default all)."""
+    cold starts on an empty cache each. Rows (label, unit, start values, these values, ratio list); an
+    env's steps/s and PPO fps also as a ratio to Pendulum-v1's (single env, or the same PPO on a
+    DummyVecEnv) measured just before it. ``only``: a regular expression, the measurements whose label
+    it matches (default all)."""
     if not PROBE.exists():
         raise SystemExit(f"--against needs a source checkout (no {PROBE})")
     start = pathlib.Path(against).resolve()
@@ -520,33 +523,36 @@ def compare(against: str, envs, repeats: int = 2, only: str = "") -> list:
         raise SystemExit(f"--against {against}: no pumpcyl_gym package in that directory")
     trees = {"start": start, "this": pathlib.Path(__file__).resolve().parent.parent}
     measures = []
-    for label, unit, args in COMPARED:
+    for label, unit, args, yardstick in COMPARED:
         for env_id in (envs if any("{env}" in a for a in args) else [None]):
             if not only or re.search(only, label.format(env=env_id)):
-                measures.append((label.format(env=env_id), unit, [a.format(env=env_id) for a in args]))
+                measures.append((label.format(env=env_id), unit, [a.format(env=env_id) for a in args], yardstick))
     values = {(m[0], t): [] for m in measures for t in trees}
+    against_yardstick = {(m[0], t): [] for m in measures for t in trees}
     with tempfile.TemporaryDirectory() as tmp:
         for _ in range(repeats):
-            for label, unit, args in measures:
+            for label, unit, args, yardstick in measures:
                 for name, tree in trees.items():
                     cache = os.path.join(tmp, name)
                     if args[0] == "cold":
                         cache = tempfile.mkdtemp(dir=tmp)
                     elif not os.path.isdir(cache):
                         _probe(tree, ["cold"], cache)  # compiles into the tree's cache (not measured)
-                    r = _probe(tree, args, cache)
-                    values[(label, name)].append(next(iter(r.values())))
-                    print(f"{label:75s} {name:5s} {values[(label, name)][-1]:10.2f} {unit}", flush=True)
+                    y = next(iter(_probe(tree, yardstick, cache).values())) if yardstick else None
+                    v = next(iter(_probe(tree, args, cache).values()))
+                    values[(label, name)].append(v)
+                    extra = ""
+                    if y:
+                        against_yardstick[(label, name)].append(v / y)
+                        extra = f"  {v / y:5.2f}x Pendulum-v1 ({y:,.0f})"
+                    print(f"{label:75s} {name:5s} {v:10.2f} {unit}{extra}", flush=True)
     rows = []
-    for label, unit, args in measures:
+    for label, unit, _, yardstick in measures:
         a, b = values[(label, "start")], values[(label, "this")]
         rows.append((label, unit, a, b, [y / x for x, y in zip(a, b)]))
-    for unit in ("steps/s", "fps"):  # the env rows as a ratio to the Pendulum-v1 yardstick of that unit
-        pend = next((r for r in rows if r[0].startswith("Pendulum-v1") and r[1] == unit), None)
-        for label, u, a, b, _ in list(rows) if pend else []:
-            if u == unit and not label.startswith("Pendulum-v1"):
-                rows.append((f"{label} / Pendulum-v1's", "×", [x / p for x, p in zip(a, pend[2])],
-                             [y / p for y, p in zip(b, pend[3])], None))
+        if yardstick:
+            rows.append((f"{label}, × Pendulum-v1 just before", "×", against_yardstick[(label, "start")],
+                         against_yardstick[(label, "this")], None))
     return rows
 
 

@@ -66,7 +66,7 @@ def test_against_compares_two_checkouts_in_fresh_processes(tmp_path):
     rows = [ln for ln in (tmp_path / "compare.md").read_text().splitlines() if ln.startswith("| ")]
     assert [ln.split(" | ")[0] for ln in rows[1:]] == [
         "| warm start: the same, cache warm", "| SPC-v1 compiled physics per agent step, one thread",
-        "| Pendulum-v1 single env (yardstick)", "| SPC-v1 single env", "| SPC-v1 single env / Pendulum-v1's"]
+        "| SPC-v1 single env", "| SPC-v1 single env, × Pendulum-v1 just before"]
     for ln in rows[1:-1]:
         start, this, ratio = (float(c.replace("\u2009", "")) for c in ln.rstrip(" |").split(" | ")[2:5])
         assert start > 0 and this > 0 and ratio == pytest.approx(this / start, rel=0.02)
