@@ -233,6 +233,9 @@ def make_ros2(f, depends=None, constant=None, atol=None, rtol=None):
     tolerances, default ``ATOL`` and ``RTOL`` (other values for studies only: the shipped model's are
     those of the state table).
 
+    The Jacobian's evaluations hand ``f`` a ``g`` of length 0 (they need only dy): ``f`` writes its
+    bookkeeping only where ``g`` has room for it, as ``model.rhs`` does.
+
     ``f`` is a closure constant of the compiled functions, so the call is static (as fast as a module
     global) and numba can cache them; a numba function passed as a runtime argument could not be cached.
     """
