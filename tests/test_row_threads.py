@@ -20,10 +20,11 @@ def test_every_row_is_done_once_in_any_number_of_threads():
         counts += 1
         rows *= 2.0
 
-    for n, threads in [(1, 2), (2, 2), (5, 2), (16, 2), (17, 3), (64, 4)]:
+    for n, threads in [(1, 2), (2, 2), (5, 2), (16, 2), (17, 3), (64, 4), (16, 64)]:
         rows, counts = np.arange(float(n)), np.zeros(n, dtype=np.int64)
         pool.run(kernel, (rows, counts), n, threads)
         assert np.array_equal(counts, np.ones(n)) and np.array_equal(rows, 2.0 * np.arange(n)), (n, threads)
+    assert len(pool._helpers) == 16 // row_threads.MIN_ROWS_PER_THREAD - 1  # 64 asked, 16 rows: 8 threads
 
 
 def test_an_error_in_a_chunk_reaches_the_caller_and_the_pool_goes_on():

@@ -16,6 +16,7 @@ import os
 import threading
 
 CHUNKS_PER_THREAD = 2  # chunks of rows per thread: a late helper still finds work, few calls per step
+MIN_ROWS_PER_THREAD = 2  # no more threads than half the rows (a many-core machine, a small batch)
 
 
 class RowThreads:
@@ -25,7 +26,7 @@ class RowThreads:
         self._lock = threading.Lock()          # guards the job, its chunk counter and the busy count
         self._done = threading.Condition(self._lock)
         self._call = threading.Lock()          # one batch at a time
-        self._wake = threading.Event()
+        self._wake = threading.Semaphore(0)  # one permit per helper wanted by a call
         self._helpers: list[threading.Thread] = []
         self._job = None                       # (kernel, arrays, chunk bounds)
         self._next = 0
@@ -34,9 +35,11 @@ class RowThreads:
 
     def run(self, kernel, arrays: tuple, n_rows: int, threads: int) -> None:
         """``kernel(*[a[lo:hi] for a in arrays])`` over chunks of the ``n_rows`` rows (the first axis of
-        every array), in up to ``threads`` threads, this one included; returns when every row is done
-        and re-raises the first exception a chunk raised."""
-        if threads <= 1 or n_rows < 2:
+        every array), in up to ``threads`` threads, this one included (at most one per
+        ``MIN_ROWS_PER_THREAD`` rows); returns when every row is done and re-raises the first exception a
+        chunk raised."""
+        threads = min(threads, n_rows // MIN_ROWS_PER_THREAD)
+        if threads <= 1:
             kernel(*arrays)
             return
         with self._call:
@@ -45,7 +48,7 @@ class RowThreads:
             with self._lock:
                 self._job = (kernel, arrays, [(lo, min(lo + size, n_rows)) for lo in range(0, n_rows, size)])
                 self._next, self._error = 0, None
-            self._wake.set()
+            self._wake.release(threads - 1)  # wakes that many helpers (a late one finds nothing left)
             self._work()
             with self._lock:
                 while self._busy:
@@ -62,8 +65,7 @@ class RowThreads:
 
     def _serve(self) -> None:
         while True:
-            self._wake.wait()
-            self._wake.clear()
+            self._wake.acquire()
             self._work()
 
     def _work(self) -> None:
