@@ -132,8 +132,9 @@ def memory_per_env(env_id: str, mode: str, n: int) -> float:
         return float("nan")
 
 
-def bench_vector(env_id: str, mode: str, n: int, steps: int, seed: int = 0):
-    """(steps/s summed over the n sub-envs, resident bytes added per sub-env) of make_vec(mode)."""
+def bench_vector(env_id: str, mode: str, n: int, steps: int, seed: int = 0, memory: bool = True):
+    """(steps/s summed over the n sub-envs, resident bytes added per sub-env or None without ``memory``)
+    of make_vec(mode)."""
     envs = gym.make_vec(env_id, num_envs=n, vectorization_mode=mode)
     envs.reset(seed=seed)
     rounds = max(3, steps // n)
@@ -144,7 +145,7 @@ def bench_vector(env_id: str, mode: str, n: int, steps: int, seed: int = 0):
         envs.step(a)
     sps = rounds * n / (time.perf_counter() - t0)
     envs.close()
-    return sps, memory_per_env(env_id, mode, n)
+    return sps, memory_per_env(env_id, mode, n) if memory else None
 
 
 # the PPO configuration of the training-throughput comparison (the speed issue's): 16 envs, rollouts of
@@ -154,39 +155,42 @@ PPO_CONFIG = {"n_steps": 256, "batch_size": 256, "n_epochs": 10}
 
 def bench_physics(env_id: str, n_rows: int = 16, steps: int = 1000, repeats: int = 5, seed: int = 0,
                   randomize: bool = True, parallel: bool = False, commands: str = "uniform") -> float:
-    """Compiled physics per agent step, µs: the envs' step kernel (``step_path.advance_rows`` in one
-    thread, CPU time; ``parallel``: ``advance_compiled``, the rows shared among numba.get_num_threads()
-    threads as the batched env steps them, wall time) replaying ``steps``
-    random commands (``commands``: "uniform" in [-1, 1], or "gaussian": a standard normal clipped to
-    [-1, 1], the actions of SB3's initial PPO policy) on ``n_rows`` rows of the batched env from its reset (randomised), the rows'
-    arrays restored before each of ``repeats`` replays (the same trajectory every time); the minimum
-    over the replays per row and step. Only the compiled call is timed: no Python of the env."""
+    """Compiled physics per agent step, µs: the envs' step kernel replaying ``steps`` random commands on
+    ``n_rows`` rows of the batched env from its reset (randomised), the rows' arrays restored before each
+    of ``repeats`` replays (the same trajectory every time), the minimum over the replays per row and
+    step; only the compiled calls are timed, no Python of the env. One thread, CPU time
+    (``step_path.advance_rows``); ``parallel``: the rows in the env's threads as the batched env steps
+    them (``advance_compiled``), wall time. ``commands``: "uniform" in [-1, 1], or "gaussian": a standard
+    normal clipped to [-1, 1], the actions of SB3's initial PPO policy. (Older trees, which
+    ``--against`` measures too: ``advance_rows_serial`` in one thread, numba's prange ``advance_rows``.)"""
     from pumpcyl_gym.envs import step_path
     venv = gym.make_vec(env_id, num_envs=n_rows, vectorization_mode="vector_entry_point", randomize=randomize)
     venv.reset(seed=seed)
-    r = venv.unwrapped._path.rows
+    path = venv.unwrapped._path
+    r, run = path.rows, np.ones(n_rows, dtype=np.bool_)
     arrays = (r.Y, r.P, r.U, r.D, r.B, r.F, r.Z)
-    start = [a.copy() for a in arrays]
     rng = np.random.default_rng(seed)
     a = (rng.uniform(-1.0, 1.0, (steps, n_rows)) if commands == "uniform"
          else np.clip(rng.standard_normal((steps, n_rows)), -1.0, 1.0))
-    cmds = a * venv.unwrapped._path.max_motor_speed
-    run = np.ones(n_rows, dtype=np.bool_)
-    rows = venv.unwrapped._path.rows
-    if parallel:
-        def kernel(*_, cmd):
-            step_path.advance_compiled(rows, run, cmd)
+    cmds = a * path.max_motor_speed
+    if parallel and hasattr(step_path, "advance_compiled"):
+        def step(c):
+            step_path.advance_compiled(r, run, c)
     else:
-        def kernel(*args, cmd):
-            step_path.advance_rows(*args, cmd)
+        kernel = step_path.advance_rows if parallel else getattr(step_path, "advance_rows_serial",
+                                                                 step_path.advance_rows)
+
+        def step(c):
+            kernel(*arrays, r.compiled, run, c)
     clock = time.perf_counter if parallel else time.process_time
+    start = [x.copy() for x in arrays]
     best = np.inf
     for _ in range(repeats):
-        for a, a0 in zip(arrays, start):
-            a[...] = a0
+        for x, x0 in zip(arrays, start):
+            x[...] = x0
         t0 = clock()
         for c in cmds:
-            kernel(*arrays, r.compiled, run, cmd=c)
+            step(c)
         best = min(best, clock() - t0)
     venv.close()
     return best / (steps * n_rows) * 1e6
@@ -241,7 +245,7 @@ def bench_ppo(env_id: str, vec: str, n_envs: int, timesteps: int, seed: int = 0,
     if numba_threads is not None:
         numba.set_num_threads(numba_threads)
     clock = _Clock()
-    kernel = step_path.advance_compiled
+    kernel = step_path.advance_compiled if breakdown else None
     try:
         inner = _ppo_venv(env_id, vec, n_envs, seed)
         if breakdown:
@@ -280,7 +284,8 @@ def bench_ppo(env_id: str, vec: str, n_envs: int, timesteps: int, seed: int = 0,
         steps = model.num_timesteps
         venv.close()
     finally:
-        step_path.advance_compiled = kernel
+        if breakdown:
+            step_path.advance_compiled = kernel
         numba.set_num_threads(threads)
     if breakdown:
         return fps, {k: v / steps * 1e6 for k, v in clock.seconds.items()}  # µs per agent step

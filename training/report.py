@@ -180,15 +180,15 @@ def _training_facts(r: dict) -> dict:
         algo = (f"DAgger on {im['expert']} ({im.get('demonstrations', 0)} demonstrations, "
                 f"{im.get('iterations')} rounds × {im.get('episodes')} episodes)")
         reward = "none (least squares on the expert's actions)"
-        started_from = f"its Minari demonstrations ({im['expert']} on training seeds)"
+        started = f"its Minari demonstrations ({im['expert']} on training seeds)"
     else:
         algo = str(cfg.get("algo", rec.get("algo", "?"))).upper()
         reward = (f"tracking × {cfg.get('reward_tracking_weight')}, energy × {cfg.get('reward_energy_weight')}"
                   f"{', normalised' if (cfg.get('normalize') or {}).get('norm_reward') else ''}")
-    started = started_from if im else ""
+        started = "scratch"
     if cfg.get("init_policy"):
         started = f"{cfg['init_policy']} (critic warm-up {cfg.get('init_value_warmup', 0):,} steps)"
-    return {"algo": algo, "reward": reward, "wrappers": "; ".join(wrappers) or "none", "started": started or "scratch"}
+    return {"algo": algo, "reward": reward, "wrappers": "; ".join(wrappers) or "none", "started": started}
 
 
 def entries_markdown(rows: list[dict]) -> str:
