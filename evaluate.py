@@ -113,15 +113,15 @@ def main(argv=None) -> int:
 
 def default_out(quick: bool, envs, suites, no_baselines: bool, extra_agents) -> Path:
     """Where a run writes without ``--out``: ``results/`` only for the full leaderboard (every baseline,
-    env and suite, full suites, no extra agent); ``results/quick/`` for the plain ``--quick`` run; any
-    other run ``runs/eval/<quick>-<envs>-<suites>-<agents>/`` (only the parts that differ from the full
-    run), one folder per subset."""
-    from pumpcyl_gym.evaluation.suites import SUITES
+    the built-in envs, every suite in full, no extra agent); ``results/quick/`` for the plain ``--quick``
+    run; any other run ``runs/eval/<quick>-<envs>-<suites>-<agents>/`` (only the parts that differ from
+    the full run; an env by its circuit's name), one folder per subset."""
+    from pumpcyl_gym.evaluation.suites import ENV_IDS, SUITES
 
-    all_envs, all_suites = set(envs) == set(env_ids()), set(suites) == set(SUITES)
+    all_envs, all_suites = set(envs) == set(ENV_IDS), set(suites) == set(SUITES)
     if all_envs and all_suites and not no_baselines and not extra_agents:
         return ROOT / "results" / ("quick" if quick else "")
-    parts = (["quick"] if quick else []) + ([] if all_envs else [e.split("-")[0].lower() for e in envs])
+    parts = (["quick"] if quick else []) + ([] if all_envs else [e.rsplit("-v", 1)[0].lower() for e in envs])
     parts += [] if all_suites else list(suites)
     if extra_agents:
         parts += ["only" if no_baselines else "plus"] + [re.sub(r"[^A-Za-z0-9_.-]+", "_", a).strip("_")

@@ -42,3 +42,22 @@ def test_evaluate_command_line_takes_a_circuit_registered_later(dpc_alt, capsys)
     with pytest.raises(SystemExit):
         evaluate.main(["--env", "XPC-v1", "--no-baselines"])
     assert "invalid choice: 'XPC-v1'" in capsys.readouterr().err
+
+
+def test_the_leaderboard_envs_are_the_built_in_circuits_whatever_is_registered_first(dpc_alt):
+    """A circuit registered before the evaluation code is first imported is no leaderboard env: a full
+    evaluate.py run that includes it writes beside the leaderboard, not over it."""
+    import subprocess
+
+    import evaluate
+    from pumpcyl_gym.evaluation.suites import ENV_IDS, SUITES
+
+    code = ("from pumpcyl_gym.circuits import Circuit, register_circuit\n"
+            "register_circuit(Circuit('DPC-alt', network='double-pump', pump_units=lambda p: (1e-5, 8e-6),"
+            " piloted=False, switched_feedforward=False, description='alt'))\n"
+            "from pumpcyl_gym.evaluation.suites import ENV_IDS\nprint(','.join(ENV_IDS))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True)
+    assert out.stdout.split() == ["SPC-v1,DPC-v1"] and ENV_IDS == ("SPC-v1", "DPC-v1")
+    assert evaluate.default_out(False, ENV_IDS, SUITES, False, []) == ROOT / "results"
+    assert evaluate.default_out(False, ENV_IDS + (dpc_alt,), SUITES, False, []) == \
+        ROOT / "runs" / "eval" / "spc-dpc-dpc-alt"

@@ -15,11 +15,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from ..circuits import env_ids
+from ..circuits.registry import BUILTIN
 from . import metrics as M
 from .seeds import EVALUATION_SEEDS, ROBUST_SEEDS
 
-ENV_IDS = env_ids()  # the circuits registered at import: the built-in SPC and DPC
+# the leaderboard's envs: the built-in SPC and DPC (not the registry at import, which may hold more)
+ENV_IDS = tuple(c.env_id for c in BUILTIN)
 SUITES = ("paper", "random", "robust")
 
 # Out-of-range conditions of the robust suite. The environment's randomisation keeps
