@@ -146,3 +146,27 @@ def test_value_warmup_holds_the_started_policy_and_trains_the_critic(tmp_path):
         a, b = pickle.load(f), pickle.load(g)
     np.testing.assert_array_equal(a.obs_rms.mean, b.obs_rms.mean)
     np.testing.assert_array_equal(a.obs_rms.var, b.obs_rms.var)
+
+
+def test_behaviour_cloning_logs_its_rounds_as_bc(tmp_path, capsys):
+    cfg = short_cfg("DPC-v1", tmp_path)
+    demos = im.rollouts(cfg, "td-ff-pid", im.episode_seeds(1, 5))[:2]
+    _, log = im.dagger(cfg, "td-ff-pid", 0, 0, 1, 1e-3, demos, eval_episodes=1, label="bc")
+    lines = capsys.readouterr().out.splitlines()
+    assert len(log) == 1 and [line.split()[0] for line in lines] == ["[bc]"]
+
+
+def test_reproduce_estimates_an_imitation_entry_from_its_parts():
+    """--reproduce --dry-run: a DAgger entry's time is its labelled episodes, its fits on the growing data
+    and its validation episodes per seed, plus the demonstrations once when they must be recorded."""
+    from training.estimates import imitation_estimate_s
+
+    m = {"expert_episode_s": 2.0, "episode_steps": 100, "fit_s_per_sample_epoch": 1e-4, "validation_episode_s": 0.5}
+    plan = {"expert": "mpc", "demonstrations": 20, "iterations": 3, "episodes": 10, "epochs": 30}
+    per_seed = 30 * 2.0 + (20 + 30 + 40 + 50) * 100 * 30 * 1e-4 + 4 * im.EVAL_EPISODES * 0.5
+    assert imitation_estimate_s(plan, 5, m, record=False) == pytest.approx((5 * per_seed, 5000))
+    assert imitation_estimate_s(plan, 5, m, record=True) == pytest.approx((20 * 2.0 + 5 * per_seed, 5000))
+    # no demonstrations: round 0 is the expert's own 10 episodes in every seed's run
+    plain = {"expert": "mpc", "iterations": 1, "episodes": 10, "epochs": 30}
+    per_seed = 20 * 2.0 + (10 + 20) * 100 * 30 * 1e-4 + 2 * im.EVAL_EPISODES * 0.5
+    assert imitation_estimate_s(plain, 2, m, record=True) == pytest.approx((2 * per_seed, 2000))

@@ -34,6 +34,8 @@ import numpy as np
 from agents import policy_folder as pf
 
 DATASET_PREFIX = "pumpcyl"  # Minari ids: pumpcyl/<env>/<expert>-v0
+EVAL_EPISODES = 8  # validation episodes after each round's fit (the round kept is the best on them)
+DAGGER_DEFAULTS = {"iterations": 4, "episodes": 10, "epochs": 30}  # the dagger command line's defaults
 
 
 def dataset_id(env_id: str, expert: str) -> str:
@@ -210,10 +212,11 @@ def validate(cfg, learner: Learner, episodes: int) -> dict:
 
 def dagger(cfg, expert: str, iterations: int, episodes: int, epochs: int, lr: float,
            demonstrations: tuple[np.ndarray, np.ndarray] | None = None,
-           eval_episodes: int = 8) -> tuple[Learner, list[dict]]:
-    """DAgger (see the module docstring); round 0 uses ``demonstrations`` when given. After each fit the
-    policy is scored on validation seeds; the learner returned holds the best round's network. One row
-    per round: data size, fit error, validation metrics, the policy's RMS error on that round's episodes."""
+           eval_episodes: int = EVAL_EPISODES, label: str = "dagger") -> tuple[Learner, list[dict]]:
+    """DAgger (see the module docstring); round 0 uses ``demonstrations`` when given (with no round after
+    it, behaviour cloning). After each fit the policy is scored on validation seeds; the learner returned
+    holds the best round's network. One row per round, logged as ``[label]``: data size, fit error,
+    validation metrics, the policy's RMS error on that round's episodes."""
     import copy
 
     learner = Learner(cfg)
@@ -237,7 +240,7 @@ def dagger(cfg, expert: str, iterations: int, episodes: int, epochs: int, lr: fl
             row["policy_rms_mm"] = 1e3 * float(np.mean(rms))
         row["wall_s"] = time.time() - t0
         log.append(row)
-        print(f"[dagger] {json.dumps(row)}", flush=True)
+        print(f"[{label}] {json.dumps(row)}", flush=True)
     learner.model.policy.load_state_dict(best[1])
     learner.venv.obs_rms = best[2]
     return learner, log
@@ -270,7 +273,7 @@ def run(cfg, method: str, expert: str, iterations: int, episodes: int, epochs: i
     from .artifacts import git_revision
     t0 = time.time()
     demos = load_demonstrations(dataset) if dataset else None
-    learner, log = dagger(cfg, expert, iterations, episodes, epochs, lr, demos)
+    learner, log = dagger(cfg, expert, iterations, episodes, epochs, lr, demos, label=method)
     wall = time.time() - t0
     out = learner.save(Path(cfg["out"]), {"method": method, "expert": expert, "dataset": dataset, "rounds": len(log),
                                           "timesteps": log[-1]["timesteps"], "wall_s": wall, "code": git_revision()},
@@ -298,15 +301,15 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--seed", type=int, default=0, help="network initialisation, batches and episode seeds")
         p.add_argument("--seeds", type=int, nargs="+", default=None, help="one run per seed in OUT/seed<k>, "
                        "and OUT/seeds.json (best seed chosen on validation seeds)")
-        p.add_argument("--epochs", type=int, default=30)
+        p.add_argument("--epochs", type=int, default=DAGGER_DEFAULTS["epochs"])
         p.add_argument("--lr", type=float, default=1e-3)
         p.add_argument("--policy-kwarg", action="append", default=[], metavar="KEY=VALUE")
         if name == "bc":
             p.add_argument("--dataset", required=True)
         else:
             p.add_argument("--expert", default="mpc")
-            p.add_argument("--iterations", type=int, default=4)
-            p.add_argument("--episodes", type=int, default=10, help="episodes per round")
+            p.add_argument("--iterations", type=int, default=DAGGER_DEFAULTS["iterations"])
+            p.add_argument("--episodes", type=int, default=DAGGER_DEFAULTS["episodes"], help="episodes per round")
             p.add_argument("--dataset", default=None, help="round 0's data (default: the expert's own episodes)")
     return ap
 

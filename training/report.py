@@ -95,7 +95,7 @@ def compute_markdown(rows: list[dict]) -> str:
               "runs side by side, so each had one core or less; steps/s include the validation episodes; an imitation "
               "entry's steps are its labelled agent steps, the expert's demonstrations and the policy's own DAgger "
               "episodes, and its time includes the expert labelling every step). Reproduce all: `python train.py "
-              "--reproduce` (plan: `hyperparams/reproduce.yml`; `--dry-run` estimates the time of the RL entries "
+              "--reproduce` (plan: `hyperparams/reproduce.yml`; `--dry-run` estimates the time of every entry "
               "here and now).")]
     return "\n".join(lines) + "\n"
 

@@ -8,7 +8,9 @@ validation seeds), and ``baselines/<entry>.json`` is written. Restartable: finis
 interrupted ones resumed.
 
 ``--dry-run`` prints the plan and an estimate of its wall time from steps/s measured here and now by a
-short run of each (algo, env, residual) and the time of one validation episode.
+short run of each (algo, env, residual) and the time of one validation episode; an imitation entry's from
+one expert-labelled episode, one validation episode and one epoch of the fit (its steps: the labelled
+agent steps each seed trains on).
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ import shutil
 from pathlib import Path
 
 from .config import ROOT, make_config, parse_args
-from .estimates import estimate_s, measure
+from .estimates import estimate_s, imitation_estimate_s, measure, measure_imitation
 from .seeds import train_seeds
 
 PLAN_FILE = ROOT / "hyperparams" / "reproduce.yml"
@@ -87,6 +89,22 @@ def run_imitation(entry: dict, env_id: str, out: Path) -> None:
     imitation.main(imitation_argv(entry, env_id, out))
 
 
+def imitation_row_estimate(entry: dict, env_id: str, measured: dict) -> dict:
+    """An imitation row's labelled agent steps per seed, its rate and its wall time over all its seeds (the
+    demonstrations recorded once where the Minari dataset is not there), measured on this machine once
+    per (expert, env) into ``measured``."""
+    import minari
+
+    from .imitation import dataset_id
+    im = entry["imitation"]
+    key = ("imitation", im["expert"], env_id)
+    if key not in measured:
+        measured[key] = measure_imitation(make_config(overrides={"env": env_id, "seed": 0}), im["expert"])
+    record = bool(im.get("demonstrations")) and dataset_id(env_id, im["expert"]) not in minari.list_local_datasets()
+    total, steps = imitation_estimate_s(im, len(entry["seeds"]), measured[key], record)
+    return {"steps": steps, "steps_per_s": steps * len(entry["seeds"]) / total, "estimate_s": total}
+
+
 def print_plan(rows: list[dict]) -> float:
     total = 0.0
     print(f"{'entry':<14} {'env':<7} {'algo':<4} {'res':<4} {'seeds':<12} {'steps/seed':>10} {'steps/s':>8} "
@@ -117,9 +135,11 @@ def reproduce(names: list[str] | None = None, dry_run: bool = False, progress_ba
             out = Path(runs) / folder
             if e.get("imitation"):
                 cmd = "python -m training.imitation " + " ".join(shlex.quote(a) for a in imitation_argv(e, env_id, out))
-                rows.append({"entry": name, "env": env_id, "algo": "dagger", "residual": False, "seeds": list(e["seeds"]),
-                             "steps": 0, "command": cmd, "out": out, "folder": folder, "imitation": True,
-                             "steps_per_s": float("nan"), "estimate_s": 0.0})
+                row = {"entry": name, "env": env_id, "algo": "dagger", "residual": False, "seeds": list(e["seeds"]),
+                       "steps": 0, "command": cmd, "out": out, "folder": folder, "imitation": True}
+                if dry_run:
+                    row.update(imitation_row_estimate(e, env_id, measured))
+                rows.append(row)
                 continue
             args, argv = entry_args(e, env_id)
             cfg = make_config(args, {"out": str(out / "seed0")})
