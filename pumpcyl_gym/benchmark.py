@@ -154,17 +154,19 @@ PPO_CONFIG = {"n_steps": 256, "batch_size": 256, "n_epochs": 10}
 
 
 def bench_physics(env_id: str, n_rows: int = 16, steps: int = 1000, repeats: int = 5, seed: int = 0,
-                  randomize: bool = True, parallel: bool = False, commands: str = "uniform") -> float:
+                  randomize: bool = True, parallel: bool = False, commands: str = "uniform", **env_kwargs) -> float:
     """Compiled physics per agent step, µs: the envs' step kernel replaying ``steps`` random commands on
     ``n_rows`` rows of the batched env from its reset (randomised), the rows' arrays restored before each
     of ``repeats`` replays (the same trajectory every time), the minimum over the replays per row and
     step; only the compiled calls are timed, no Python of the env. One thread, CPU time
     (``step_path.advance_rows``); ``parallel``: the rows in the env's threads as the batched env steps
     them (``advance_compiled``), wall time. ``commands``: "uniform" in [-1, 1], or "gaussian": a standard
-    normal clipped to [-1, 1], the actions of SB3's initial PPO policy. (Older trees, which
+    normal clipped to [-1, 1], the actions of SB3's initial PPO policy; ``env_kwargs`` go to the env
+    (``reference="random"``: row 0 is the single env reset with ``seed``). (Older trees, which
     ``--against`` measures too: ``advance_rows_serial`` in one thread, numba's prange ``advance_rows``.)"""
     from pumpcyl_gym.envs import step_path
-    venv = gym.make_vec(env_id, num_envs=n_rows, vectorization_mode="vector_entry_point", randomize=randomize)
+    venv = gym.make_vec(env_id, num_envs=n_rows, vectorization_mode="vector_entry_point", randomize=randomize,
+                        **env_kwargs)
     venv.reset(seed=seed)
     path = venv.unwrapped._path
     r, run = path.rows, np.ones(n_rows, dtype=np.bool_)
