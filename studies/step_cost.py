@@ -7,7 +7,7 @@ Per env and seed, the randomised env runs under uniform random actions as in ``s
 whose replica of the shipped integrator counts, per agent step, the step attempts, the accepted steps,
 the Jacobians and the W factorisations. The building blocks of the shipped integrator
 (``integrator.MODEL``) are then timed in compiled loops over the states that run visited (CPU time, the
-best of 5 passes):
+best of 5 passes; the whole measurement ``--repeats`` times, the fastest of each figure kept):
 
 - *stage pair*: one ROS2 step attempt from f(y) and W's factors (one right-hand side, two substitutions
   with W's factors, the error estimate);
@@ -194,14 +194,19 @@ def main():
     ap.add_argument("--steps", type=int, default=400, help="agent steps per run (5 ms each)")
     ap.add_argument("--seeds", type=int, nargs="+", default=[3])
     ap.add_argument("--envs", nargs="+", default=["SPC-v1", "DPC-v1"])
+    ap.add_argument("--repeats", type=int, default=3, help="measure everything this often, keep the fastest")
     ap.add_argument("--libm", action="store_true", help="also the cost per call of the transcendentals")
     args = ap.parse_args()
     print("| env | seed | part | ns per call | calls per agent step | µs per agent step | share |")
     print("|---|---:|---|---:|---:|---:|---:|")
     for env_id in args.envs:
         for seed in args.seeds:
-            measured = bench_physics(env_id, n_rows=1, steps=args.steps, seed=seed, reference="random")
-            parts = costs(env_id, args.steps, seed)
+            measured, parts = np.inf, None
+            for _ in range(args.repeats):  # the host's slow spells: the fastest of each figure
+                measured = min(measured, bench_physics(env_id, n_rows=1, steps=args.steps, seed=seed,
+                                                       reference="random"))
+                again = costs(env_id, args.steps, seed)
+                parts = again if parts is None else [(n, min(a, b), c) for (n, a, c), (_, b, _) in zip(parts, again)]
             total = 0.0
             for name, ns, calls in parts:
                 us = ns * calls / 1e3
