@@ -115,8 +115,8 @@ def _time_factor(Y, U, P, kind, h, F0, passes):
     skip = np.empty(n, dtype=np.bool_)
     _jacobian(Y[0], P, U[0], kind, F0[0], J, fp, gp, yp, skip)
     for _ in range(passes):
-        for s in range(Y.shape[0]):
-            I._factor_w(J, h + 1e-12 * s, W, perm, nz)
+        for _ in range(Y.shape[0]):
+            I._factor_w(J, h, W, perm, nz)
     return W[0, 0]
 
 
